@@ -38,7 +38,11 @@ class Contacts:
 
 
 def candidate_pairs(cx: np.ndarray, cy: np.ndarray, reach_m: float) -> np.ndarray:
-    """All index pairs ``(i, j)``, ``i < j``, whose centres are closer than ``reach_m``, shape (P, 2)."""
+    """All index pairs ``(i, j)``, ``i < j``, whose centres are closer than ``reach_m``, shape (P, 2).
+
+    Pairs come in ascending ``(i, j)`` order whatever the broad phase, so contact
+    resolution (which sums pushes in pair order) does not depend on how they were found.
+    """
     n = cx.shape[0]
     if n < 2:
         return np.empty((0, 2), dtype=np.intp)
@@ -47,7 +51,11 @@ def candidate_pairs(cx: np.ndarray, cy: np.ndarray, reach_m: float) -> np.ndarra
     else:
         i, j = _grid_pairs(cx, cy, reach_m)
     close = (cx[i] - cx[j]) ** 2 + (cy[i] - cy[j]) ** 2 < reach_m * reach_m
-    return np.stack([i[close], j[close]], axis=1)
+    i, j = i[close], j[close]
+    if n > _BRUTE_FORCE_MAX:  # ascending (i, j), as the brute force gives: the broad phase leaves no trace
+        order = np.argsort(i.astype(np.int64) * n + j, kind="stable")
+        i, j = i[order], j[order]
+    return np.stack([i, j], axis=1)
 
 
 def _grid_pairs(cx: np.ndarray, cy: np.ndarray, cell_m: float):
@@ -120,8 +128,7 @@ def rectangle_overlaps(cx, cy, theta, half_length_m: float, half_width_m: float,
     dx, dy = cx[j] - cx[i], cy[j] - cy[i]
     ti, tj = theta[i], theta[j]
     ci, si, cj, sj = np.cos(ti), np.sin(ti), np.cos(tj), np.sin(tj)
-    phi = tj - ti
-    ac, as_ = np.abs(np.cos(phi)), np.abs(np.sin(phi))
+    ac, as_ = np.abs(ci * cj + si * sj), np.abs(sj * ci - cj * si)  # |cos|, |sin| of the relative heading tj - ti
     long_reach = hl + hl * ac + hw * as_
     short_reach = hw + hl * as_ + hw * ac
     along = np.stack([dx * ci + dy * si, dy * ci - dx * si, dx * cj + dy * sj, dy * cj - dx * sj], axis=1)

@@ -1,12 +1,13 @@
 """Compiled physics step (numba) and its pure-numpy twin.
 
 One physics sub-step is: motors (deadband, gain, noise, first-order lag) ->
-twist (paper Eq. 1) -> exact arc integration -> contact resolution. The numpy
-code in :mod:`mvp.sim.motors`, :mod:`mvp.vehicle` and :mod:`mvp.sim.collisions`
-is the readable reference; this module does the same arithmetic in one
-compiled loop so a lab-sized fleet runs hundreds of times faster than real time
-and a thousand-vehicle swarm still runs faster than real time by a wide margin.
-``tests/test_sim_kernel.py`` holds the two to the same results.
+twist (paper Eq. 1) -> exact arc integration -> contact resolution -> the camera
+frame when one falls inside the step. The numpy code in :mod:`mvp.sim.motors`,
+:mod:`mvp.vehicle`, :mod:`mvp.sim.collisions` and :mod:`mvp.sim.measurement` is
+the readable reference; this module does the same arithmetic in one compiled
+call per step (Python's per-call costs are paid once), with a kept neighbour list
+and an active set of contacts that give the same pairs as the reference does.
+``tests/core/test_sim_kernel.py`` holds the two to the same results.
 
 numba compiles on first use (a few seconds, cached on disk afterwards). Where
 numba is not installed the simulator falls back to the numpy reference.
@@ -26,27 +27,64 @@ except ImportError:  # pragma: no cover - exercised only where numba is missing
     numba = None
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "compiled_step", "frame_poses", "P_SIZE"]
+__all__ = ["HAVE_NUMBA", "jit", "compiled_step", "frame_poses", "P_SIZE"]
+
+def jit(function):
+    """``function`` compiled with numba (cached on disk), or unchanged where numba is missing."""
+    return numba.njit(cache=True, nogil=True)(function) if HAVE_NUMBA else function
+
 
 # layout of the parameter vector handed to the compiled step (one array: cheap to dispatch)
-P_NOISE, P_DECAY, P_MEAN_W, P_LAG, P_H, P_R, P_AXLE, P_HL, P_HW, P_OFF, P_W, P_H_ARENA, P_REACH, P_ITER, P_SLOP, P_DRAIN = range(16)
-P_SIZE = 16
+(P_NOISE, P_DECAY, P_MEAN_W, P_LAG, P_H, P_R, P_AXLE, P_HL, P_HW, P_OFF, P_W, P_H_ARENA, P_REACH, P_ITER, P_SLOP,
+ P_DRAIN, P_FRAME, P_SKIN) = range(18)
+P_SIZE = 18
+"""``P_FRAME``: where in the step a camera frame is taken (fraction in [0, 1]), or -1 for no frame.
+``P_SKIN``: extra reach of the kept neighbour list, metres (see :func:`_step`)."""
+
+# layout of the int64 array the compiled step returns: four counts, then the three lists
+R_KEYS, R_NEW_KEYS, R_NEW_WALLS, R_LIST_NEED, R_HEAD = range(5)
+NEAR_LIST_SKIN_M = 0.03
+"""Skin of the kept neighbour list: rebuilt after a footprint centre moved 1.5 cm (a few steps)."""
+
+# layout of the kept neighbour list: its length (-1: none kept), then i and j of each pair
+L_COUNT, L_HEAD = range(2)
 
 _BRUTE_FORCE_MAX = 96  # same switch-over as mvp.sim.collisions
 
 
-def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, prev_keys, prev_walls):
-    """One sub-step in place. Returns ``(keys, new_keys, walls, new_walls)``.
+def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, walls, result, frame_noise, frame_out,
+          near, anchor):
+    """One sub-step in place; returns the contacts in ``result``, or in a larger new array when they do not fit.
 
-    ``keys`` are the sorted contact pairs ``i * n + j`` (``i < j``) of this step and
-    ``new_keys`` those not in ``prev_keys`` (contacts that began); ``walls`` marks the
-    vehicles touching a wall and ``new_walls`` those that were not in ``prev_walls``.
+    The result (int64) holds three counts at ``R_KEYS``, ``R_NEW_KEYS``, ``R_NEW_WALLS`` and
+    from ``R_HEAD`` on, one after the other: the sorted contact keys ``i * n + j`` (``i < j``)
+    of this step, those that were not in contact in the previous step (the contacts that
+    began) and the vehicles that began touching a wall. On entry ``result`` holds the
+    previous step's (zero counts at the start). ``walls`` (N,) marks the vehicles touching a
+    wall: the previous step's on entry, this step's on return. When ``p[P_FRAME]`` is a fraction ``a`` in
+    [0, 1], ``frame_out`` (N, 3) receives the poses ``a`` of the way from the start of the
+    step to its end, plus ``frame_noise`` (N, 3; empty for none), as :func:`frame_poses`.
+    One call, one small result: the dispatch and boxing costs are paid once per step.
+
+    For fleets beyond the brute-force size the broad phase keeps a neighbour list
+    (``near``, int64, layout ``L_*``) of the pairs closer than reach + skin, built when the
+    footprint centres were at ``anchor`` (2N floats). While no centre has moved more than
+    half the skin since, every pair now closer than reach is on it, so each step only
+    filters the list; it is rebuilt (in ascending pair order, as the reference gives) when
+    a centre moved further, and ``result[R_LIST_NEED]`` asks for a longer ``near`` when the
+    list did not fit (it is then rebuilt every step until the caller provides one).
     """
     n = x.shape[0]
     noise_sigma, decay, mean_w, lag, h = p[P_NOISE], p[P_DECAY], p[P_MEAN_W], p[P_LAG] > 0.0, p[P_H]
     r, axle, hl, hw, off = p[P_R], p[P_AXLE], p[P_HL], p[P_HW], p[P_OFF]
     arena_w, arena_h, reach, iterations, slop = p[P_W], p[P_H_ARENA], p[P_REACH], int(p[P_ITER]), p[P_SLOP]
     drain = p[P_DRAIN] > 0.0
+    frame_a = p[P_FRAME] if frame_out.shape[0] == n and frame_out.shape[1] == 3 else -1.0
+    if frame_a >= 0.0:  # the state before the step, for the frame taken inside it
+        for k in range(n):
+            frame_out[k, 0] = x[k]
+            frame_out[k, 1] = y[k]
+            frame_out[k, 2] = th[k]
     # -- motors and kinematics --------------------------------------------------------------
     for k in range(n):
         wl = 0.0
@@ -102,7 +140,8 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, prev_keys,
         ext_x[k] = hl * ac + hw * as_
         ext_y[k] = hl * as_ + hw * ac
 
-    # candidate pairs, computed once per step (see mvp.sim.collisions.Collider)
+    # candidate pairs, computed once per step, in ascending (i, j) order (see mvp.sim.collisions)
+    result[R_LIST_NEED] = 0
     if n <= _BRUTE_FORCE_MAX:
         r2 = reach * reach
         ci = np.empty(n * (n - 1) // 2, np.int64)
@@ -119,7 +158,7 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, prev_keys,
         ci = ci[:m]
         cj = cj[:m]
     else:
-        ci, cj = _grid_candidates(cx, cy, reach)
+        ci, cj = _near_pairs(cx, cy, reach, p[P_SKIN], near, anchor, result)
     m = ci.shape[0]
 
     push_x = np.empty(m)
@@ -129,15 +168,28 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, prev_keys,
     long_r = np.empty(m)
     short_r = np.empty(m)
     for q in range(m):  # headings do not change while contacts are resolved
-        phi = th[cj[q]] - th[ci[q]]
-        ac = abs(math.cos(phi))
-        as_ = abs(math.sin(phi))
+        i = ci[q]
+        j = cj[q]
+        ac = abs(cs[i] * cs[j] + sn[i] * sn[j])  # |cos| and |sin| of the relative heading
+        as_ = abs(sn[j] * cs[i] - cs[j] * sn[i])
         long_r[q] = hl + hl * ac + hw * as_
         short_r[q] = hw + hl * as_ + hw * ac
-    walls = np.zeros(n, np.bool_)
-    for _ in range(iterations):
-        moved = False
-        for q in range(m):
+    prev_walls = walls.copy()
+    for k in range(n):
+        walls[k] = False
+    # Relaxation passes over an active set: after the first pass only the pairs with a vehicle
+    # that moved in the previous pass are looked at again. A pair whose vehicles both stood
+    # still was not hit in that pass (a hit moves both) and would not be hit now, so the result
+    # is the same as re-testing every candidate pair each pass, as the numpy reference does.
+    active = np.arange(m)
+    n_active = m
+    moved_in = np.full(n, -1, np.int64)  # the last pass in which each vehicle moved
+    moved = np.empty(n, np.int64)  # the vehicles that moved in this pass
+    for it in range(iterations):
+        n_moved = 0
+        any_hit = False
+        for t in range(n_active):
+            q = active[t]
             i = ci[q]
             j = cj[q]
             dx = cx[j] - cx[i]
@@ -168,35 +220,53 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, prev_keys,
                 push_y[q] = mag * ny * sign
                 hit[q] = True
                 ever_hit[q] = True
-                moved = True
+                any_hit = True
             else:
                 hit[q] = False
-        if moved:
-            # same accumulation order as numpy's subtract.at / add.at in the reference
-            for q in range(m):
+        if any_hit:
+            # the same accumulation order as numpy's subtract.at / add.at in the reference:
+            # for each coordinate, first every i-side push in pair order, then every j-side push
+            for t in range(n_active):
+                q = active[t]
                 if hit[q]:
-                    cx[ci[q]] -= push_x[q]
-            for q in range(m):
-                if hit[q]:
-                    cy[ci[q]] -= push_y[q]
-            for q in range(m):
+                    i = ci[q]
+                    j = cj[q]
+                    cx[i] -= push_x[q]
+                    cy[i] -= push_y[q]
+                    for k in (i, j):
+                        if moved_in[k] != it:
+                            moved_in[k] = it
+                            moved[n_moved] = k
+                            n_moved += 1
+            for t in range(n_active):
+                q = active[t]
                 if hit[q]:
                     cx[cj[q]] += push_x[q]
-            for q in range(m):
-                if hit[q]:
                     cy[cj[q]] += push_y[q]
-        for k in range(n):
+        # walls: in the first pass any vehicle can be outside, later only one pushed in that pass
+        for t in range(n if it == 0 else n_moved):
+            k = t if it == 0 else moved[t]
             lo_x, hi_x = ext_x[k], arena_w - ext_x[k]
             lo_y, hi_y = ext_y[k], arena_h - ext_y[k]
             if cx[k] < lo_x or cx[k] > hi_x or cy[k] < lo_y or cy[k] > hi_y:
                 walls[k] = True
+                moved_in[k] = it
                 cx[k] = min(max(cx[k], lo_x), hi_x)
                 cy[k] = min(max(cy[k], lo_y), hi_y)
-        if not moved:
+        if not any_hit:
             break
+        n_active = 0
+        for q in range(m):  # ascending, so the accumulation order above stays that of the reference
+            if moved_in[ci[q]] == it or moved_in[cj[q]] == it:
+                active[n_active] = q
+                n_active += 1
+            else:
+                hit[q] = False
     for k in range(n):
         x[k] = cx[k] - off * cs[k]
         y[k] = cy[k] - off * sn[k]
+    if frame_a >= 0.0:
+        frame_poses(x, y, th, frame_out[:, 0], frame_out[:, 1], frame_out[:, 2], frame_a, frame_noise, frame_out)
 
     # -- what began this step -----------------------------------------------------------------------
     hits = 0
@@ -210,17 +280,90 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, prev_keys,
             keys[e] = ci[q] * n + cj[q] if ci[q] < cj[q] else cj[q] * n + ci[q]
             e += 1
     keys = np.sort(keys)
-    new_keys = np.empty(hits, np.int64)
+    prev_keys = result[R_HEAD:R_HEAD + result[R_KEYS]].copy()
+    out = result
+    if result.shape[0] < R_HEAD + 2 * hits + n:  # a pile-up: a larger result array from now on
+        out = np.empty(R_HEAD + 4 * hits + 2 * n, np.int64)
+        out[R_LIST_NEED] = result[R_LIST_NEED]
+    out[R_KEYS] = hits
+    out[R_HEAD:R_HEAD + hits] = keys
     e = 0
     b = 0
+    base = R_HEAD + hits
     for a in range(hits):  # sorted difference keys - prev_keys
         while b < prev_keys.shape[0] and prev_keys[b] < keys[a]:
             b += 1
         if b == prev_keys.shape[0] or prev_keys[b] != keys[a]:
-            new_keys[e] = keys[a]
+            out[base + e] = keys[a]
             e += 1
-    new_walls = walls & ~prev_walls
-    return keys, new_keys[:e], walls, new_walls
+    out[R_NEW_KEYS] = e
+    base += e
+    w = 0
+    for k in range(n):
+        if walls[k] and not prev_walls[k]:
+            out[base + w] = k
+            w += 1
+    out[R_NEW_WALLS] = w
+    return out
+
+
+def _near_pairs(cx, cy, reach, skin, near, anchor, result):
+    """The pairs closer than ``reach``, in ascending (i, j) order, from the kept neighbour list."""
+    n = cx.shape[0]
+    cap = (near.shape[0] - L_HEAD) // 2
+    fresh = near[L_COUNT] >= 0
+    if fresh:
+        limit = 0.25 * skin * skin
+        for k in range(n):
+            dx = cx[k] - anchor[2 * k]
+            dy = cy[k] - anchor[2 * k + 1]
+            if dx * dx + dy * dy >= limit:
+                fresh = False
+                break
+    if not fresh:
+        gi, gj = _grid_candidates(cx, cy, reach + skin)
+        count = gi.shape[0]
+        order = np.argsort(gi * n + gj)
+        if count <= cap:
+            for t in range(count):
+                near[L_HEAD + t] = gi[order[t]]
+                near[L_HEAD + cap + t] = gj[order[t]]
+            near[L_COUNT] = count
+            for k in range(n):
+                anchor[2 * k] = cx[k]
+                anchor[2 * k + 1] = cy[k]
+        else:  # no room: use this step's pairs once and ask for more
+            near[L_COUNT] = -1
+            result[R_LIST_NEED] = count
+            ci = np.empty(count, np.int64)
+            cj = np.empty(count, np.int64)
+            m = 0
+            r2 = reach * reach
+            for t in range(count):
+                i = gi[order[t]]
+                j = gj[order[t]]
+                dx = cx[i] - cx[j]
+                dy = cy[i] - cy[j]
+                if dx * dx + dy * dy < r2:
+                    ci[m] = i
+                    cj[m] = j
+                    m += 1
+            return ci[:m], cj[:m]
+    count = near[L_COUNT]
+    ci = np.empty(count, np.int64)
+    cj = np.empty(count, np.int64)
+    m = 0
+    r2 = reach * reach
+    for t in range(count):
+        i = near[L_HEAD + t]
+        j = near[L_HEAD + cap + t]
+        dx = cx[i] - cx[j]
+        dy = cy[i] - cy[j]
+        if dx * dx + dy * dy < r2:
+            ci[m] = i
+            cj[m] = j
+            m += 1
+    return ci[:m], cj[:m]
 
 
 def _grid_candidates(cx, cy, reach):
@@ -242,19 +385,24 @@ def _grid_candidates(cx, cy, reach):
     stride = gy.max() + 2
     cells = (gx.max() + 2) * stride
     key = gx * stride + gy
-    order = np.argsort(key, kind="mergesort")
+    table = cells <= 64 * n + 4096
+    if table:  # counting sort by cell: stable, like the merge sort below, and linear
+        start = np.zeros(cells + 1, np.int64)
+        for k in range(n):
+            start[key[k] + 1] += 1
+        for c in range(cells):
+            start[c + 1] += start[c]
+        fill = start[:-1].copy()
+        order = np.empty(n, np.int64)
+        for k in range(n):
+            order[fill[key[k]]] = k
+            fill[key[k]] += 1
+    else:
+        start = np.zeros(1, np.int64)
+        order = np.argsort(key, kind="mergesort")
     skey = key[order]
     sx = cx[order]
     sy = cy[order]
-    table = cells <= 64 * n + 4096
-    if table:
-        start = np.zeros(cells + 1, np.int64)
-        for k in range(n):
-            start[skey[k] + 1] += 1
-        for c in range(cells):
-            start[c + 1] += start[c]
-    else:
-        start = np.zeros(1, np.int64)
     r2 = reach * reach
     cap = 8 * n + 16
     ci = np.empty(cap, np.int64)
@@ -320,6 +468,7 @@ def frame_poses(x, y, th, x0, y0, th0, a, noise, out):
 
 if HAVE_NUMBA:
     _grid_candidates = numba.njit(cache=True, nogil=True)(_grid_candidates)
+    _near_pairs = numba.njit(cache=True, nogil=True)(_near_pairs)
     compiled_step = numba.njit(cache=True, nogil=True)(_step)
     frame_poses = numba.njit(cache=True, nogil=True)(frame_poses)
 else:  # pragma: no cover

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -85,9 +86,12 @@ class CameraModel:
         return None if self.rate_hz is None else 1.0 / self.rate_hz
 
 
-@dataclass(frozen=True)
-class Frame:
-    """One tracked frame: poses of all vehicles at ``time_s``, with a seen mask (rows in fleet order)."""
+class Frame(NamedTuple):
+    """One tracked frame: poses of all vehicles at ``time_s``, with a seen mask (rows in fleet order).
+
+    A named tuple rather than a dataclass: one is made per camera frame, and it is the
+    cheapest immutable record to build.
+    """
 
     time_s: float
     xyt: np.ndarray  # (N, 3)
@@ -136,6 +140,13 @@ class MeasurementModel:
     def _take(self, time_s: float, x: np.ndarray, y: np.ndarray, theta: np.ndarray,
               start=None, fraction: float = 1.0) -> None:
         """Capture a frame at ``time_s`` of the state ``fraction`` of the way from ``start`` to ``(x, y, theta)``."""
+        noise, seen = self._draw()
+        x0, y0, th0 = (x, y, theta) if start is None else start
+        xyt = frame_poses(x, y, theta, x0, y0, th0, float(fraction), noise, np.empty((self.n, 3)))
+        self._deliver(time_s, xyt, seen)
+
+    def _draw(self) -> tuple[np.ndarray, np.ndarray]:
+        """The next frame's pose noise (N, 3; empty for none) and seen mask (N,)."""
         m = self.model
         if self._block_next >= _BLOCK:  # random numbers for _BLOCK frames at a time: one generator call each
             self._noise = self._rng.standard_normal((_BLOCK, self.n, 3)) * self._sigma if self._sigma is not None else None
@@ -143,14 +154,42 @@ class MeasurementModel:
             self._block_next = 0
         k = self._block_next
         self._block_next += 1
-        x0, y0, th0 = (x, y, theta) if start is None else start
         noise = self._noise[k] if self._noise is not None else _NO_NOISE
-        xyt = frame_poses(x, y, theta, x0, y0, th0, float(fraction), noise, np.empty((self.n, 3)))
         seen = self._seen[k] if self._seen is not None else self._all_seen
+        return noise, seen
+
+    def _deliver(self, time_s: float, xyt: np.ndarray, seen: np.ndarray) -> None:
         self._pending.append(Frame(time_s, xyt, seen))
         self.frames_captured += 1
-        while len(self._pending) > m.latency_frames:
+        while len(self._pending) > self.model.latency_frames:
             self.delivered = self._pending.popleft()
+
+    # -- frames computed by the compiled physics step ------------------------------------------------
+    def frame_in_step(self, start_s: float, end_s: float) -> float | None:
+        """Where in the step ``(start_s, end_s]`` its one due frame is taken, for the compiled step.
+
+        Returns -1.0 when no frame is due, the fraction of the step (as :meth:`capture`
+        would interpolate) when exactly one is, and None when more than one is due (the
+        caller then uses :meth:`capture`).
+        """
+        period = self.model.period_s
+        due = self._next_capture_s
+        if period is None or end_s + 1e-12 < due:
+            return -1.0
+        if end_s + 1e-12 >= due + period:
+            return None
+        return (due - start_s) / (end_s - start_s) if start_s < due < end_s else 1.0
+
+    def open_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """The noise (N, 3) and a new pose buffer (N, 3) for the frame :meth:`frame_in_step` announced."""
+        noise, self._open_seen = self._draw()
+        return noise, np.empty((self.n, 3))
+
+    def close_frame(self, xyt: np.ndarray) -> None:
+        """Deliver the frame opened with :meth:`open_frame`, its poses filled in ``xyt``."""
+        due = self._next_capture_s
+        self._deliver(due, xyt, self._open_seen)
+        self._next_capture_s = due + self.model.period_s
 
     def latest(self, time_s: float, x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> Frame | None:
         """The newest delivered frame; for the ideal camera, the present truth."""

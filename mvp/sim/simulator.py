@@ -26,6 +26,7 @@ from .motors import MotorFaults, Motors
 
 __all__ = ["Simulator", "ContactEvent", "START_SPACING_M"]
 
+_NO_FRAME = np.zeros((0, 3))  # "no camera frame in this step" for the compiled step (it never writes to it)
 
 
 START_SPACING_M = 0.13
@@ -137,6 +138,9 @@ class Simulator:
         # contacts of the last step: sorted pair keys i * n + j and a wall mask (to log only what begins)
         self._contact_keys = np.empty(0, dtype=np.int64)
         self._wall_mask = np.zeros(n, dtype=bool)
+        self._result = np.zeros(_k.R_HEAD + 16 * n + 64, dtype=np.int64)  # the compiled step's contacts
+        self._near = np.full(_k.L_HEAD + 2 * (16 * n + 64), -1, dtype=np.int64)  # its kept neighbour list
+        self._anchor = np.zeros(2 * n)
         self._params = np.zeros(P_SIZE)
         if start is None:
             xy = self.arena.grid(n, START_SPACING_M, margin)
@@ -166,13 +170,16 @@ class Simulator:
             return
         substeps = max(1, int(math.ceil(duration_s / self.dt_s - 1e-9)))
         h = duration_s / substeps
-        physics = self._compiled_substep if self.backend == "compiled" else self._numpy_substep
         measure = self.measure
+        if self.backend == "compiled":
+            for _ in range(substeps):
+                self._compiled_substep(h)
+            return
         camera = measure.model.period_s is not None
         for _ in range(substeps):
             due = camera and measure.next_capture_s <= self.time_s + h + 1e-12
             before = (self.time_s, self.x.copy(), self.y.copy(), self.theta.copy()) if due else None
-            keys, new_keys, walls, new_walls = physics(h)
+            keys, new_keys, walls, new_walls = self._numpy_substep(h)
             self.steps += 1
             self.time_s += h
             if len(new_keys) or new_walls.any():
@@ -193,8 +200,9 @@ class Simulator:
         walls[contacts.walls] = True
         return keys, np.setdiff1d(keys, self._contact_keys, assume_unique=True), walls, walls & ~self._wall_mask
 
-    def _compiled_substep(self, h: float):
-        m = self.motors
+    def _compiled_substep(self, h: float) -> None:
+        """One sub-step in one call of the compiled kernel, camera frame included."""
+        m, measure, t0 = self.motors, self.measure, self.time_s
         scale, noise, decay, mean_w = m.prepare(h)
         p = self._params
         if p[_k.P_H] != h:  # the parameter vector depends only on the step length
@@ -207,10 +215,32 @@ class Simulator:
             p[_k.P_W], p[_k.P_H_ARENA], p[_k.P_REACH], p[_k.P_ITER], p[_k.P_SLOP] = (
                 col.arena_w_m, col.arena_h_m, col.reach, col.iterations, col.slop_m)
             p[_k.P_DRAIN] = float(f.battery_drain_per_hour > 0)
-        out = compiled_step(self.x, self.y, self.theta, m.speed_rad_s, self.thrust, scale, m.deadband,
-                            noise, m.driven_s, p, self._contact_keys, self._wall_mask)
+            p[_k.P_SKIN] = _k.NEAR_LIST_SKIN_M
+        a = measure.frame_in_step(t0, t0 + h)
+        before = None
+        if a is None:  # several frames inside one step (a step longer than the frame period)
+            before, a = (t0, self.x.copy(), self.y.copy(), self.theta.copy()), -1.0
+        if a >= 0.0:
+            frame_noise, frame = measure.open_frame()
+        else:
+            frame_noise = frame = _NO_FRAME
+        p[_k.P_FRAME] = a
+        self._result = out = compiled_step(self.x, self.y, self.theta, m.speed_rad_s, self.thrust, scale,
+                                           m.deadband, noise, m.driven_s, p, self._wall_mask, self._result,
+                                           frame_noise, frame, self._near, self._anchor)
         m.finish(self.thrust, h, drained=True)
-        return out
+        self.steps += 1
+        self.time_s = t0 + h
+        n_keys, n_new, n_walls, list_need = out[:_k.R_HEAD].tolist()
+        if list_need:  # the neighbour list outgrew its buffer (a pile-up): a longer one from the next step
+            self._near = np.full(_k.L_HEAD + 4 * list_need, -1, dtype=np.int64)
+        if n_new or n_walls:
+            new = _k.R_HEAD + n_keys
+            self._log(out[new:new + n_new], out[new + n_new:new + n_new + n_walls])
+        if a >= 0.0:
+            measure.close_frame(frame)
+        elif before is not None:
+            measure.capture(self.time_s, self.x, self.y, self.theta, before)
 
     def _log(self, new_keys: np.ndarray, new_walls: np.ndarray) -> None:
         n, ids, log = len(self.ids), self.ids, self.log
@@ -233,6 +263,7 @@ class Simulator:
                 raise TypeError(f"place() wants mvp.Pose values; got {type(pose).__name__} for vehicle {vid}")
             self.x[k], self.y[k], self.theta[k] = pose.x, pose.y, pose.theta
             self.motors.speed_rad_s[k] = 0.0
+        self._near[_k.L_COUNT] = -1  # teleported: the neighbour list no longer holds
         self.measure.prime(self.time_s, self.x, self.y, self.theta)
 
     def frame(self) -> Frame | None:

@@ -24,11 +24,36 @@ def test_compiled_matches_numpy_reference(n, seed):
     assert np.allclose(a.x, b.x, atol=1e-9) and np.allclose(a.y, b.y, atol=1e-9)
     assert np.allclose(a.theta, b.theta, atol=1e-9)
     assert np.allclose(a.motors.speed_rad_s, b.motors.speed_rad_s, atol=1e-9)
-    ea = [(e.vehicle, e.other) for e in a.events]
-    eb = [(e.vehicle, e.other) for e in b.events]
+    ea = [(e.time_s, e.vehicle, e.other) for e in a.events]
+    eb = [(e.time_s, e.vehicle, e.other) for e in b.events]
     assert ea == eb
     if n >= 20:
         assert ea, "the scenario should include contacts"
+    fa, fb = a.frame(), b.frame()  # the compiled step takes camera frames itself
+    assert fa.time_s == fb.time_s and a.measure.frames_captured == b.measure.frames_captured
+    assert np.allclose(fa.xyt, fb.xyt, atol=1e-9) and np.array_equal(fa.seen, fb.seen)
+
+
+def test_compiled_matches_numpy_in_a_crowd():
+    """300 vehicles pushed together in a small arena: many passes of contact resolution,
+    walls, and camera frames inside steps longer than the frame period."""
+    require_module("numba", "compiles the simulator's physics step")
+    from mvp.arena import Arena
+
+    sims = [Simulator(300, seed=5, arena=Arena(2.6, 2.6), dt_s=0.04, backend=b) for b in ("numpy", "compiled")]
+    centre = np.array([1.3, 1.3])
+    for k in range(120):
+        for s in sims:
+            heading = np.arctan2(centre[1] - s.y, centre[0] - s.x) - s.theta
+            turn = np.clip(np.sin(heading), -0.5, 0.5)
+            s.thrust[:] = np.stack([0.6 - turn, 0.6 + turn], axis=1).clip(-1, 1)
+            s.step(0.01 if k % 10 else 0.04)  # a 40 ms step holds two 60 fps frames
+    a, b = sims
+    assert len(a.events) > 300, "the crowd should press vehicles together"
+    assert [(e.time_s, e.vehicle, e.other) for e in a.events] == [(e.time_s, e.vehicle, e.other) for e in b.events]
+    assert np.allclose(a.x, b.x, atol=1e-9) and np.allclose(a.y, b.y, atol=1e-9)
+    assert np.allclose(a.frame().xyt, b.frame().xyt, atol=1e-9)
+    assert a.measure.frames_captured == b.measure.frames_captured
 
 
 def test_backend_validation():
@@ -50,3 +75,25 @@ def test_compiled_frame_poses_match_numpy_twin():
             want = _frame_poses_numpy(x, y, th, x0, y0, th0, a, noise, np.empty((50, 3)))
             assert np.allclose(got, want, atol=1e-12)
             assert np.all((-np.pi <= got[:, 2]) & (got[:, 2] < np.pi))
+
+
+def test_compiled_matches_numpy_after_a_pile_up():
+    """200 vehicles teleported on top of each other: more close pairs than the compiled step's
+    neighbour list holds at first, so it must grow it and still agree with the reference."""
+    require_module("numba", "compiles the simulator's physics step")
+    from mvp.arena import Arena
+    from mvp.geometry import Pose
+
+    rng = np.random.default_rng(9)
+    pile = {vid: Pose(*rng.uniform(1.2, 1.6, 2), rng.uniform(-np.pi, np.pi)) for vid in range(1, 201)}
+    sims = [Simulator(200, seed=9, arena=Arena(2.8, 2.8), backend=b) for b in ("numpy", "compiled")]
+    for s in sims:
+        s.place(pile)
+    capacity = len(sims[1]._near)
+    for _ in range(40):
+        for s in sims:
+            s.step(0.01)
+    a, b = sims
+    assert len(b._near) > capacity, "the pile-up should have outgrown the neighbour list"
+    assert np.allclose(a.x, b.x, atol=1e-9) and np.allclose(a.y, b.y, atol=1e-9)
+    assert [(e.vehicle, e.other) for e in a.events] == [(e.vehicle, e.other) for e in b.events]
