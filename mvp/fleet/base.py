@@ -25,7 +25,7 @@ from ..arena import Arena
 from ..safety import StopGuard
 from ..vehicle import VehicleSpec
 from .check import CommandMonitor, PreflightReport
-from .commands import parse_commands
+from .commands import parse_commands, thrust_error
 from .poseset import PoseSet
 
 __all__ = ["Fleet"]
@@ -161,11 +161,13 @@ class Fleet(abc.ABC):
         """
         self._require_open()
         try:
-            rows, thrusts, magnitude = parse_commands(commands, self.ids, self.index, self.monitor.all_rows)
+            rows, thrusts = parse_commands(commands, self.ids, self.index, self.monitor.all_rows)
         except (ValueError, TypeError):
             self.stop()
             raise
-        self.monitor.record(rows, magnitude)
+        bad = self.monitor.admit(rows, thrusts)
+        if bad >= 0:
+            self._refuse(thrust_error(self.ids, rows, thrusts, bad))
         self._apply(rows, thrusts)
 
     def stop(self) -> None:

@@ -14,6 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..sim.kernel import HAVE_NUMBA, jit
 from ..sim.simulator import ContactEvent
 
 __all__ = ["PreflightReport", "CommandMonitor", "PreflightError", "preflight", "REAL_FLEET_LIMITS"]
@@ -48,6 +49,42 @@ class PreflightError(RuntimeError):
     """Raised by :meth:`PreflightReport.raise_if_failed` with the report's reasons."""
 
 
+def _admit_loop(thrusts, rows, full, saturated, peak, partial, threshold):
+    """:meth:`CommandMonitor.admit` in one compiled pass (its numpy twin is ``_admit_numpy``)."""
+    k = thrusts.shape[0]
+    for r in range(k):
+        if not (abs(thrusts[r, 0]) <= 1.0 and abs(thrusts[r, 1]) <= 1.0):  # also catches NaN
+            return r
+    for r in range(k):
+        mag = max(abs(thrusts[r, 0]), abs(thrusts[r, 1]))
+        row = r if full else rows[r]
+        if not full:
+            partial[row] += 1
+        if mag >= threshold:
+            saturated[row] += 1
+        if mag > peak[row]:
+            peak[row] = mag
+    return -1
+
+
+def _admit_numpy(thrusts, rows, full, saturated, peak, partial, threshold):
+    mag = np.abs(thrusts).max(axis=1) if len(thrusts) else np.zeros(0)
+    good = np.abs(thrusts) <= 1.0  # False for NaN
+    if not good.all():
+        return int(np.flatnonzero(~good.all(axis=1))[0])
+    if full:
+        saturated += mag >= threshold
+        np.maximum(peak, mag, out=peak)
+    else:
+        np.add.at(partial, rows, 1)
+        np.add.at(saturated, rows, mag >= threshold)
+        np.maximum.at(peak, rows, mag)
+    return -1
+
+
+_admit = jit(_admit_loop) if HAVE_NUMBA else _admit_numpy
+
+
 class CommandMonitor:
     """Accumulates what a fleet was asked to do: thrust saturation per vehicle and loop rates."""
 
@@ -62,18 +99,30 @@ class CommandMonitor:
         self.all_rows = np.arange(len(self.ids))
         """``arange(N)``: drive() passes this very array when every vehicle is commanded in order."""
 
-    def record(self, rows: np.ndarray, magnitude: np.ndarray) -> None:
-        """Note one drive() call's commands: ``rows`` into :attr:`ids` and each command's larger
-        thrust magnitude (from :func:`~mvp.fleet.commands.parse_commands`)."""
-        mag = magnitude
-        if rows is self.all_rows:
+    def admit(self, rows: np.ndarray, thrusts: np.ndarray) -> int:
+        """Check one drive() call's thrusts and, when all are good, tally them.
+
+        Parameters
+        ----------
+        rows : numpy.ndarray of int, shape (K,)
+            Rows into :attr:`ids` (:attr:`all_rows` itself for the whole fleet in order).
+        thrusts : numpy.ndarray of float, shape (K, 2)
+            The commands, unitless.
+
+        Returns
+        -------
+        int
+            -1 when every thrust is a finite number in ``[-1, 1]`` (the commands are then
+            counted: saturation and peak per vehicle); otherwise the first offending row of
+            ``thrusts``, and nothing is counted.
+        """
+        full = rows is self.all_rows
+        if full:
             self._full_calls += 1
-            self.saturated += mag >= self.limits.saturation_threshold
-            np.maximum(self.peak, mag, out=self.peak)
-        else:
-            np.add.at(self._partial, rows, 1)
-            np.add.at(self.saturated, rows, mag >= self.limits.saturation_threshold)
-            np.maximum.at(self.peak, rows, mag)
+        bad = _admit(thrusts, rows, full, self.saturated, self.peak, self._partial, self.limits.saturation_threshold)
+        if bad >= 0 and full:
+            self._full_calls -= 1
+        return bad
 
     @property
     def commands(self) -> np.ndarray:

@@ -8,12 +8,16 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["parse_commands"]
+__all__ = ["parse_commands", "thrust_error"]
 
 
 def parse_commands(commands, ids: Sequence[int], index: Mapping[int, int],
-                   all_rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Check thrust commands and return ``(rows, thrusts)``.
+                   all_rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Turn thrust commands into ``(rows, thrusts)``, checking ids, pairs and shapes.
+
+    The values themselves (finite, in ``[-1, 1]``) are checked by
+    :meth:`mvp.fleet.check.CommandMonitor.admit`, in the same pass that tallies them;
+    :func:`thrust_error` words its complaint.
 
     Parameters
     ----------
@@ -33,20 +37,18 @@ def parse_commands(commands, ids: Sequence[int], index: Mapping[int, int],
     rows : numpy.ndarray of int, shape (K,)
         Rows into ``ids``.
     thrusts : numpy.ndarray of float, shape (K, 2)
-    magnitude : numpy.ndarray of float, shape (K,)
-        The larger of the two thrust magnitudes of each command.
 
     Raises
     ------
     ValueError
-        For an unknown id, a value that is not a pair, a NaN or infinite thrust, or a
-        thrust outside ``[-1, 1]``; the message names the vehicle and the value.
+        For an unknown id, a value that is not a pair or an array of the wrong shape; the
+        message names the vehicle and the value.
     TypeError
         When ``commands`` is neither a mapping nor an array.
     """
     if all_rows is None:
         all_rows = np.arange(len(ids))
-    if isinstance(commands, Mapping):
+    if type(commands) is dict or isinstance(commands, Mapping):
         keys = tuple(commands)
         try:
             if keys == ids:  # the whole fleet in fleet order, as a lab's dict comprehension gives
@@ -69,7 +71,6 @@ def parse_commands(commands, ids: Sequence[int], index: Mapping[int, int],
                         f"drive(): the command for vehicle {k} must be a (left, right) pair of thrusts in [-1, 1]; got {v!r}"
                     ) from None
             raise ValueError("drive(): commands must map vehicle ids to (left, right) pairs") from None
-        names = keys
     elif isinstance(commands, np.ndarray) or (isinstance(commands, (list, tuple)) and commands and _is_pair(commands[0])):
         thrusts = np.asarray(commands, dtype=float)
         if thrusts.shape != (len(ids), 2):
@@ -78,27 +79,23 @@ def parse_commands(commands, ids: Sequence[int], index: Mapping[int, int],
                 f"in fleet.ids order; got shape {thrusts.shape}"
             )
         rows = all_rows
-        names = list(ids)
     else:
         raise TypeError(
             "drive() takes {vehicle_id: (left, right)} or an (N, 2) array of thrusts; "
             f"got {type(commands).__name__}"
         )
-    magnitude = np.abs(thrusts).max(axis=1) if len(thrusts) else np.zeros(0)
-    if not len(thrusts) or magnitude.max() <= 1.0:  # also False for NaN
-        return rows, thrusts, magnitude
-    finite = np.isfinite(thrusts)
-    if not finite.all():
-        r = int(np.flatnonzero(~finite.all(axis=1))[0])
-        raise ValueError(f"drive(): thrust for vehicle {names[r]} is not a finite number: {tuple(thrusts[r])}")
-    outside = np.abs(thrusts) > 1.0
-    if outside.any():
-        r = int(np.flatnonzero(outside.any(axis=1))[0])
-        raise ValueError(
-            f"drive(): thrust for vehicle {names[r]} is {tuple(thrusts[r])}; thrusts must be in [-1, 1] "
-            "(use mvp.vehicle.saturate_thrusts to scale a pair down without changing its curvature)"
-        )
     return rows, thrusts
+
+
+def thrust_error(ids: Sequence[int], rows: np.ndarray, thrusts: np.ndarray, bad: int) -> str:
+    """The message for the bad thrust at ``thrusts[bad]``: which vehicle, what value, what is accepted."""
+    vid, pair = ids[int(rows[bad])], tuple(float(u) for u in thrusts[bad])
+    if not all(np.isfinite(pair)):
+        return f"drive(): thrust for vehicle {vid} is not a finite number: {pair}"
+    return (
+        f"drive(): thrust for vehicle {vid} is {pair}; thrusts must be in [-1, 1] "
+        "(use mvp.vehicle.saturate_thrusts to scale a pair down without changing its curvature)"
+    )
 
 
 def _is_pair(v) -> bool:

@@ -45,9 +45,7 @@ class PoseSet(Mapping[int, Pose]):
         self.time = float(time_s)
         self._ids = tuple(ids)
         self._xyt = np.asarray(xyt, dtype=float).reshape(len(self._ids), 3)
-        self._stamps = (
-            np.full(len(self._ids), self.time) if stamps_s is None else np.asarray(stamps_s, dtype=float)
-        )
+        self._stamps = None if stamps_s is None else np.asarray(stamps_s, dtype=float)  # None: all at ``time``
         self._rows: dict[int, int] | None = None
         self.missing: tuple[int, ...] = tuple(missing)
 
@@ -96,11 +94,14 @@ class PoseSet(Mapping[int, Pose]):
     @property
     def stamps(self) -> dict[int, float]:
         """``{vid: time the pose was measured}``, seconds on the fleet clock."""
-        return dict(zip(self._ids, self._stamps.tolist()))
+        return dict(zip(self._ids, self._stamp_array().tolist()))
 
     def age(self, now_s: float) -> dict[int, float]:
         """``{vid: seconds since the pose was measured}`` at fleet time ``now_s``."""
-        return dict(zip(self._ids, (now_s - self._stamps).tolist()))
+        return dict(zip(self._ids, (now_s - self._stamp_array()).tolist()))
+
+    def _stamp_array(self) -> np.ndarray:
+        return np.full(len(self._ids), self.time) if self._stamps is None else self._stamps
 
     def array(self, ids: Sequence[int] | None = None) -> np.ndarray:
         """Poses as an ``(N, 3)`` array of ``x, y, theta`` rows, in ``ids`` order (default: :attr:`ids`)."""
@@ -117,7 +118,7 @@ class PoseSet(Mapping[int, Pose]):
         present = [v for v in ids if v in self]
         rows = [self._row(v) for v in present]
         absent = [v for v in ids if v not in self]
-        return PoseSet(self.time, present, self._xyt[rows], self._stamps[rows], absent)
+        return PoseSet(self.time, present, self._xyt[rows], self._stamp_array()[rows], absent)
 
     def __repr__(self) -> str:
         shown = ", ".join(f"{v}: ({x:.3f}, {y:.3f}, {t:.3f})" for v, (x, y, t) in zip(self._ids[:6], self._xyt[:6]))
