@@ -3,7 +3,8 @@
 * :class:`LiveArena` - the arena drawn live while the fleet runs;
 * :class:`Sliders`, :class:`ThrustSliders` - sliders bound to parameters;
 * :class:`StopButton` - stops every vehicle; :class:`LiveRunner` runs a control loop in the
-  background so sliders and STOP act while the vehicles drive; :class:`Teleop` puts them together;
+  background so sliders and STOP act while the vehicles drive; :class:`Teleop` puts them together
+  and :class:`KeyPad` adds the w/a/s/d keys as buttons;
 * :class:`PathDrawer` - way-points drawn with the mouse, in metres;
 * :class:`TimePlot` - errors (or anything) over time;
 * :class:`ReplayViewer` - play back a recorded run.
@@ -18,7 +19,7 @@ from .drawer import PathDrawer
 from .live import LiveArena
 from .plots import TimePlot
 from .replay import ReplayViewer
-from .teleop import Teleop, describe_thrusts
+from .teleop import KeyPad, Teleop, describe_thrusts
 
 __all__ = [
     "LiveArena",
@@ -27,6 +28,7 @@ __all__ = [
     "StopButton",
     "LiveRunner",
     "Teleop",
+    "KeyPad",
     "describe_thrusts",
     "PathDrawer",
     "TimePlot",

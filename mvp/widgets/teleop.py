@@ -12,11 +12,14 @@ import math
 
 import ipywidgets as widgets
 
+from typing import Callable
+
+from ..radio.teleop import KEY_HELP, TeleopState
 from ..vehicle import thrusts_to_twist
 from .controls import LiveRunner, StopButton, ThrustSliders
 from .live import LiveArena
 
-__all__ = ["Teleop", "describe_thrusts"]
+__all__ = ["Teleop", "KeyPad", "describe_thrusts"]
 
 
 def describe_thrusts(left: float, right: float, spec) -> str:
@@ -91,6 +94,67 @@ class Teleop:
     async def wait(self) -> int:
         """``await pad.wait()``: until the run ends (its duration, or STOP); returns the ticks run."""
         return await self.runner.wait()
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.widget._repr_mimebundle_(**kwargs)
+
+
+class KeyPad:
+    """Buttons for the teleoperation keys (w a s d, space) that steer a :class:`Teleop`'s sliders.
+
+    Each press goes through a :class:`~mvp.radio.teleop.TeleopState` (the same key logic as
+    ``mvp radio teleop`` in a terminal), moves the sliders to its thrusts, and shows
+    ``describe(left, right)`` (HTML, e.g. the bytes of the radio frame) under the buttons.
+
+    Parameters
+    ----------
+    teleop : Teleop
+        The pad whose sliders the keys move.
+    step : float
+        Speed or turn change per key press, unitless in (0, 1].
+    cap : float
+        Largest thrust the keys command, in (0, 1].
+    describe : callable, optional
+        ``describe(left, right) -> str`` (HTML) shown after each press; the thrusts by default.
+
+    Attributes
+    ----------
+    state : TeleopState
+    readout : ipywidgets.HTML
+    widget : ipywidgets.VBox
+        Key help, the buttons, the readout and the teleop pad.
+    """
+
+    KEYS = (("w", "w faster"), ("a", "a left"), ("s", "s slower"), ("d", "d right"), (" ", "space stop"))
+
+    def __init__(self, teleop: Teleop, step: float = 0.1, cap: float = 0.7,
+                 describe: Callable[[float, float], str] | None = None) -> None:
+        self.teleop = teleop
+        self.state = TeleopState(step=step, cap=cap)
+        self.describe = describe if describe is not None else (
+            lambda left, right: f"<code>({left:+.2f}, {right:+.2f})</code>")
+        self.readout = widgets.HTML()
+        self.buttons = []
+        for key, label in self.KEYS:
+            button = widgets.Button(description=label, layout=widgets.Layout(width="90px"))
+            button.on_click(lambda _button, key=key: self.press(key))
+            self.buttons.append(button)
+        self.show()
+        help_text = KEY_HELP.replace("   q: quit", "")
+        self.widget = widgets.VBox([widgets.HTML(help_text), widgets.HBox(self.buttons), self.readout, teleop.widget])
+
+    def press(self, key: str) -> tuple[float, float]:
+        """Apply one key (``"w"``, ``"a"``, ``"s"``, ``"d"`` or ``" "``); returns the new ``(left, right)``."""
+        if not self.state.press(key):
+            raise ValueError(f"press(): unknown key {key!r}; the keys are w, a, s, d and space")
+        left, right = self.state.thrusts()
+        self.teleop.sliders.set(**{"left thrust": left, "right thrust": right})
+        self.show()
+        return left, right
+
+    def show(self) -> None:
+        """Refresh the readout for the sliders' current thrusts."""
+        self.readout.value = self.describe(*self.teleop.sliders.value)
 
     def _repr_mimebundle_(self, **kwargs):
         return self.widget._repr_mimebundle_(**kwargs)

@@ -15,7 +15,7 @@ require_module("ipympl", "the lab widgets")
 
 import mvp  # noqa: E402
 from mvp.geometry import Pose  # noqa: E402
-from mvp.widgets import (LiveArena, LiveRunner, PathDrawer, ReplayViewer, Sliders, StopButton,  # noqa: E402
+from mvp.widgets import (KeyPad, LiveArena, LiveRunner, PathDrawer, ReplayViewer, Sliders, StopButton,  # noqa: E402
                          Teleop, ThrustSliders, TimePlot, describe_thrusts)
 
 
@@ -136,6 +136,27 @@ def test_teleop_drives_its_vehicle_with_the_slider_values(fleet):
     assert tuple(fleet.sim.thrust[1]) == (-0.2, 0.2)
     pad.stop_button.press()
     assert np.all(fleet.sim.thrust == 0)
+
+
+def test_keypad_keys_move_the_sliders_the_fleet_follows(fleet):
+    pad = Teleop(fleet, vid=1, seconds=1.0, left=0.0, right=0.0)
+    seen = []
+    keypad = KeyPad(pad, step=0.1, cap=0.7, describe=lambda left, right: seen.append((left, right)) or "frame")
+    for key in "wwwaa":
+        keypad.press(key)
+    # speed 0.3 and turn 0.2 in TeleopState: the sliders, the readout and then the fleet take its thrusts
+    expected = keypad.state.thrusts()
+    assert expected[1] > expected[0] > 0, "w speeds up, a turns left: the right wheel runs faster"
+    assert pad.sliders.value == pytest.approx(expected)
+    assert seen[-1] == pytest.approx(expected) and keypad.readout.value == "frame"
+    pad.runner.pace = False
+    pad.runner.begin()
+    pad.runner.step()
+    assert tuple(fleet.sim.thrust[0]) == pytest.approx(expected)
+    keypad.press(" ")
+    assert pad.sliders.value == (0.0, 0.0)
+    with pytest.raises(ValueError, match="unknown key 'z'"):
+        keypad.press("z")
 
 
 def test_describe_thrusts_limits():
