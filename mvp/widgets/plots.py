@@ -60,7 +60,8 @@ class TimePlot:
         self._lines = {s: self.ax.plot([], [], label=s)[0] for s in series}
         if len(series) > 1:
             self.ax.legend(loc="upper right", fontsize=8)
-        self.ax.set_ylim(-1.0, 1.0)
+        self.ax.set_ylim(-1.0, 1.0)  # until the first samples arrive ...
+        self.ax.set_autoscaley_on(True)  # ... then the y range follows the data (set_ylim turned it off)
         settle_layout(self.figure)
         self._last_draw_t = -math.inf
         self.canvas.add_class("mvp-time-plot")

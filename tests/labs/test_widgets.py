@@ -247,6 +247,17 @@ def test_time_plot_clear_forgets_samples():
     assert plot.data("e")[1].tolist() == [2.0]
 
 
+def test_time_plot_y_range_follows_the_data():
+    plot = TimePlot(["e"], fps=1000.0)
+    assert plot.ax.get_ylim() == (-1.0, 1.0)  # before any sample
+    for k in range(5):
+        plot.add(0.1 * k, e=0.002 * k)   # millimetre errors must not sit flat on a +-1 axis
+    lo, hi = plot.ax.get_ylim()
+    assert lo <= 0.0 and 0.008 <= hi < 0.05
+    plot.add(1.0, e=25.0)
+    assert plot.ax.get_ylim()[1] >= 25.0
+
+
 def test_figures_keep_their_layout_from_frame_to_frame(fleet):
     """A layout engine re-run per draw shifts equal-aspect axes: frames jitter and clicks land off by centimetres."""
     live, drawer = LiveArena(fleet), PathDrawer(fleet.arena, fleet.spec)
