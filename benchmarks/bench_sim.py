@@ -19,6 +19,9 @@ c) IR-SIM (``pip install ir-sim``, in the project's ``bench`` extra) with 20 dif
 
 Goals (issue 2): lab loop >= 300x real time with 20 vehicles, >= 40x with 1000 vehicles,
 >= 10x the python loop with 1000 vehicles, and >= 10x IR-SIM's steps per second with 20.
+With 1000 vehicles both forms of drive() are judged: the (N, 2) array a swarm program uses,
+and the per-vehicle dict, whose building alone (in the loop, before drive() sees it) takes
+more than half the 250 us a tick may cost at 40x; the report says how the tick splits.
 Goals are reported (PASS / BELOW GOAL), not asserted: the script exits 0 unless it crashes.
 
 Run: ``python benchmarks/bench_sim.py`` (about half a minute; ``--quick`` for a smoke run of a few seconds).
@@ -570,11 +573,16 @@ def main(argv: list[str] | None = None) -> int:
         print("   the goal below compares with the fastest mode in which every robot keeps driving")
 
     r20, r1000 = results[20], results[1000]
+    py1000 = r1000["python"]
     rows = [
         ("lab loop, 20 vehicles, dict drive: x real time", r20["dict"].rtf, r20["dict"].cpu_rtf, GOAL_RTF_20),
+        ("lab loop, 1000 vehicles, array drive: x real time", r1000["array"].rtf, r1000["array"].cpu_rtf,
+         GOAL_RTF_1000),
         ("lab loop, 1000 vehicles, dict drive: x real time", r1000["dict"].rtf, r1000["dict"].cpu_rtf, GOAL_RTF_1000),
-        ("lab loop, 1000 vehicles, dict drive / python loop", r1000["dict"].rtf / r1000["python"].rtf,
-         r1000["dict"].cpu_rtf / r1000["python"].cpu_rtf, GOAL_VS_PYTHON_1000),
+        ("lab loop, 1000 vehicles, array drive / python loop", r1000["array"].rtf / py1000.rtf,
+         r1000["array"].cpu_rtf / py1000.cpu_rtf, GOAL_VS_PYTHON_1000),
+        ("lab loop, 1000 vehicles, dict drive / python loop", r1000["dict"].rtf / py1000.rtf,
+         r1000["dict"].cpu_rtf / py1000.cpu_rtf, GOAL_VS_PYTHON_1000),
     ]
     if irsim_best is not None:
         mode, t = irsim_best
@@ -595,6 +603,12 @@ def main(argv: list[str] | None = None) -> int:
     if irsim_stop is not None:
         print(f"also: lab loop / IR-SIM in its default collision_mode=stop (robots that collide stop for good): "
               f"{r20['dict'].rtf / irsim_stop.rtf:.1f}x")
+    budget_us = 1e6 * DT_S / GOAL_RTF_1000
+    dict_tick, dict_cmd = r1000["dict"].tick_us, 1e6 * r1000["cmd_dict_s"]
+    print(f"1000 vehicles with a dict: the loop's own arcs and dict cost {dict_cmd:.0f} us of each {dict_tick:.0f} us "
+          f"tick, the fleet (drive, poses, physics) {dict_tick - dict_cmd:.0f} us; 40x real time allows {budget_us:.0f} us "
+          "in all.")
+    print("   A per-vehicle dict is Python objects by the thousand: a 1000-vehicle program drives with an (N, 2) array.")
     print(f"also: raw simulator / python loop at 1000 vehicles {r1000['raw'].rtf / r1000['python'].rtf:.1f}x; "
           f"array drive / dict drive at 1000 vehicles {r1000['array'].rtf / r1000['dict'].rtf:.2f}x")
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
