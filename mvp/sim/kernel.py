@@ -277,9 +277,8 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, walls, res
     e = 0
     for q in range(m):
         if ever_hit[q]:
-            keys[e] = ci[q] * n + cj[q] if ci[q] < cj[q] else cj[q] * n + ci[q]
+            keys[e] = ci[q] * n + cj[q]  # ascending: the candidate pairs come in ascending (i, j) order
             e += 1
-    keys = np.sort(keys)
     prev_keys = result[R_HEAD:R_HEAD + result[R_KEYS]].copy()
     out = result
     if result.shape[0] < R_HEAD + 2 * hits + n:  # a pile-up: a larger result array from now on
