@@ -52,6 +52,7 @@ class Fleet(abc.ABC):
         self.spec = spec
         self.arena = arena
         self.monitor = CommandMonitor(self.ids)
+        self._rehearsal = None  # a SupervisorRehearsal while mvp.preflight rehearses on this fleet
         self.closed = False
         self._recorder = None
         ref = weakref.ref(self)
@@ -169,6 +170,8 @@ class Fleet(abc.ABC):
         if bad >= 0:
             self._refuse(thrust_error(self.ids, rows, thrusts, bad))
         self._apply(rows, thrusts)
+        if self._rehearsal is not None:
+            self._rehearsal.observe(self)
 
     def stop(self) -> None:
         """Stop every vehicle now (zero thrust). Safe to call at any time, also after close()."""

@@ -9,15 +9,16 @@ cannot keep, and a verdict with the reasons.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
 
 from ..sim.kernel import HAVE_NUMBA, jit
 from ..sim.simulator import ContactEvent
+from .supervision import SafetyEvent, SafetyParams, geofence_scales, guard_scales
 
-__all__ = ["PreflightReport", "CommandMonitor", "PreflightError", "preflight", "REAL_FLEET_LIMITS"]
+__all__ = ["PreflightReport", "CommandMonitor", "PreflightError", "preflight", "SupervisorRehearsal", "REAL_FLEET_LIMITS"]
 
 
 @dataclass(frozen=True)
@@ -235,8 +236,80 @@ class PreflightReport:
         return "```\n" + str(self) + "\n```"
 
 
-def preflight(script: Callable[[object], object], fleet_factory: Callable[[], object]) -> PreflightReport:
+class SupervisorRehearsal:
+    """The real fleet's supervisor (collision guard and geofence) applied to a simulated run.
+
+    :func:`preflight` attaches one to the fleet it rehearses on. At every ``drive()`` it
+    predicts, from the latest camera frame and the commands, what the real fleet's
+    supervisor (:mod:`mvp.fleet.supervision`) would do, without changing the commands, and
+    logs each episode in which it would brake a vehicle.
+
+    Parameters
+    ----------
+    params : SafetyParams
+        The real fleet's limits (its defaults unless the lab connects with others).
+
+    Attributes
+    ----------
+    events : list of SafetyEvent
+        Episodes, ``kind`` ``"guard"`` or ``"geofence"``, logged when each begins.
+    """
+
+    def __init__(self, params: SafetyParams = SafetyParams()) -> None:
+        self.params = params
+        self.events: list[SafetyEvent] = []
+        self._active: dict[str, set] = {"guard": set(), "geofence": set()}
+
+    def observe(self, fleet) -> None:
+        """Predict the supervisor for the fleet's current frame and commands."""
+        frame = fleet.sim.frame()
+        xyt = np.where(frame.seen[:, None], frame.xyt, np.nan)
+        thrusts = fleet.sim.thrust
+        ids = fleet.ids
+        _scale, pairs = guard_scales(xyt, thrusts, fleet.spec, self.params)
+        self._log("guard", {(ids[a], ids[b]) for a, b in pairs}, fleet.time, xyt, fleet.index)
+        fence = geofence_scales(xyt, thrusts, fleet.arena, fleet.spec, self.params)
+        self._log("geofence", {ids[k] for k in np.flatnonzero(fence < 1.0)}, fleet.time, xyt, fleet.index)
+
+    def _log(self, kind: str, now: set, time_s: float, xyt: np.ndarray, index) -> None:
+        for item in sorted(now - self._active[kind]):
+            vid, other = item if kind == "guard" else (item, None)
+            x, y = xyt[index[vid], :2].tolist()
+            detail = (f"would brake to keep clear of vehicle {other}" if kind == "guard"
+                      else "would brake at the geofence")
+            self.events.append(SafetyEvent(time_s, vid, kind, other, (x, y), detail))
+        self._active[kind] = now
+
+    def warnings(self) -> list[str]:
+        """What to tell the student, one line per kind of episode."""
+        out = []
+        guard = [e for e in self.events if e.kind == "guard"]
+        if guard:
+            e = guard[0]
+            out.append(
+                f"the real fleet's collision guard would brake {len(guard)} time(s) (first: vehicles {e.vehicle} and "
+                f"{e.other} at t={e.time_s:.2f} s): their bounding discs come within "
+                f"{self.params.guard_clearance_m * 100:g} cm while closing in; on the fleet the run would be slowed "
+                "and its report would fail, so leave more room between vehicles"
+            )
+        fence = [e for e in self.events if e.kind == "geofence"]
+        if fence:
+            e = fence[0]
+            out.append(
+                f"the real fleet's geofence would brake {len(fence)} time(s) (first: vehicle {e.vehicle} at "
+                f"t={e.time_s:.2f} s): keep the vehicles' bounding discs inside the arena"
+            )
+        return out
+
+
+def preflight(script: Callable[[object], object], fleet_factory: Callable[[], object],
+              supervisor: SafetyParams | None = SafetyParams()) -> PreflightReport:
     """Run ``script(fleet)`` on a fresh simulated fleet and return its pre-flight report.
+
+    Besides the simulator's own findings (collisions, boundary contacts, saturation, loop
+    rates), the report warns where the real fleet's supervisor (collision guard, geofence)
+    would have to brake: a program that needs it is slowed on the real fleet, and the real
+    run's report fails.
 
     Parameters
     ----------
@@ -244,11 +317,18 @@ def preflight(script: Callable[[object], object], fleet_factory: Callable[[], ob
         The lab's program, taking a fleet.
     fleet_factory : callable
         Builds the simulated fleet to rehearse on, e.g. ``lambda: mvp.Fleet.sim(6, seed=1)``.
+    supervisor : SafetyParams or None
+        The real fleet's limits to rehearse against; None leaves the supervisor out.
     """
     fleet = fleet_factory()
     try:
+        rehearsal = None
+        if supervisor is not None and hasattr(fleet, "sim"):
+            rehearsal = fleet._rehearsal = SupervisorRehearsal(supervisor)
         script(fleet)
-        return fleet.check()
+        report = fleet.check()
+        if rehearsal is not None and rehearsal.events:
+            report = replace(report, warnings=list(report.warnings) + rehearsal.warnings())
+        return report
     finally:
         fleet.close()
-
