@@ -64,6 +64,17 @@ def test_a_stub_is_reported_as_not_written_yet():
     assert "replace the `raise NotImplementedError(...)` line" in err.hint
 
 
+def test_an_unwritten_helper_is_named_not_the_function_that_calls_it():
+    def shape_goals(*args):
+        raise NotImplementedError("Exercise: replace this line with your code")
+
+    def circle_radius(*args):  # written, but built on an earlier exercise that is not
+        return shape_goals(*args)
+
+    err = failure(lab01.check_circle_radius, circle_radius)
+    assert "shape_goals (which circle_radius calls) is not written yet" in str(err)
+
+
 def test_a_crash_in_the_answer_is_shown_with_its_input():
     err = failure(lab01.check_twist_from_wheels, lambda wl, wr, r, L: wl / 0)
     assert "twist_from_wheels(5.0, 5.0, 0.016, 0.045) raised ZeroDivisionError" in str(err)

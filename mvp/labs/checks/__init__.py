@@ -63,8 +63,10 @@ def call_student(exercise: str, f: Callable, name: str, *args, **kwargs):
     shown = ", ".join([*(_short(a) for a in args), *(f"{k}={_short(v)}" for k, v in kwargs.items())])
     try:
         return f(*args, **kwargs)
-    except NotImplementedError:
-        fail(exercise, f"{name} is not written yet (it still raises NotImplementedError)",
+    except NotImplementedError as exc:
+        stub = _raised_in(exc)  # a function of the student's own that ``f`` calls may be the unwritten one
+        what = name if stub in (None, getattr(f, "__name__", None)) else f"{stub} (which {name} calls)"
+        fail(exercise, f"{what} is not written yet (it still raises NotImplementedError)",
              "replace the `raise NotImplementedError(...)` line in the exercise cell with your code and run that cell again")
     except LabCheckError:
         raise
@@ -92,6 +94,16 @@ def require_pair(exercise: str, value: object, what: str) -> tuple[float, float]
              "end the function with `return a, b`")
     return (require_number(exercise, value[0], f"the first value of {what}"),
             require_number(exercise, value[1], f"the second value of {what}"))
+
+
+def _raised_in(exc: BaseException) -> str | None:
+    """Name of the function whose code raised ``exc`` (the innermost frame of its traceback)."""
+    tb = exc.__traceback__
+    if tb is None:
+        return None
+    while tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb.tb_frame.f_code.co_name
 
 
 def _short(value: object) -> str:
