@@ -51,6 +51,13 @@ __all__ = [
 ]
 
 
+HEADING_TIE_M = 0.01
+"""Where a path folds back on itself (a cusp), the way out and the way back are equally near.
+The progress point then goes to the segment the vehicle faces: a segment pointing against the
+vehicle's direction of travel counts as this much further away (metres), half that at a right
+angle, so it only breaks near-ties and never pulls the progress off the nearest leg otherwise."""
+
+
 def _clip(a, lo, hi):
     """``numpy.clip`` without its wrapper overhead (it dominates small per-tick arrays)."""
     return np.minimum(np.maximum(a, lo), hi)
@@ -151,7 +158,7 @@ def _path_arrays(path: Path, laps: int) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 def lookahead_point(vertices_m: np.ndarray, arc_m: np.ndarray, xy_m, lookahead_m: float, progress_m: float,
-                    search_back_m: float = 0.03, search_ahead_m: float = 0.06):
+                    search_back_m: float = 0.03, search_ahead_m: float = 0.06, heading_rad: float | None = None):
     """The pure pursuit target of one vehicle: plain, unvectorized reference.
 
     Parameters
@@ -166,7 +173,11 @@ def lookahead_point(vertices_m: np.ndarray, arc_m: np.ndarray, xy_m, lookahead_m
         Look-ahead distance.
     progress_m : float
         Arc length of the vehicle's last progress point; the new one is searched in
-        ``[progress - search_back, progress + search_ahead]``.
+        ``[progress - search_back, progress + search_ahead]`` (and never leaves it).
+    heading_rad : float, optional
+        The vehicle's direction of travel (its heading; plus pi when it drives rear first).
+        Breaks near-ties between segments in favour of the one it faces (see
+        :data:`HEADING_TIE_M`), so a path that folds back is followed out, then back.
 
     Returns
     -------
@@ -175,20 +186,30 @@ def lookahead_point(vertices_m: np.ndarray, arc_m: np.ndarray, xy_m, lookahead_m
         ``at_end`` says the path ends within the look-ahead circle and the target is its last point.
     """
     p = np.asarray(xy_m, dtype=float)
-    best = (math.inf, 0, 0.0, p)
+    lo_s, hi_s = progress_m - search_back_m, progress_m + search_ahead_m
+    best = (math.inf, math.inf, 0, 0.0, p)
     for j in range(len(vertices_m) - 1):
         a, b = vertices_m[j], vertices_m[j + 1]
-        if arc_m[j + 1] < progress_m - search_back_m or arc_m[j] > progress_m + search_ahead_m:
+        if arc_m[j + 1] < lo_s or arc_m[j] > hi_s:
             if not (arc_m[j] <= progress_m <= arc_m[j + 1]):
                 continue
         ab = b - a
         n2 = float(ab @ ab)
         tau = 0.0 if n2 == 0 else min(max(float((p - a) @ ab) / n2, 0.0), 1.0)
+        length = arc_m[j + 1] - arc_m[j]
+        if length > 0:  # stay inside the search window along the path
+            t_lo, t_hi = max((lo_s - arc_m[j]) / length, 0.0), min((hi_s - arc_m[j]) / length, 1.0)
+            if t_lo <= t_hi:
+                tau = min(max(tau, t_lo), t_hi)
         q = a + tau * ab
         d = math.hypot(*(p - q))
-        if d < best[0]:
-            best = (d, j, tau, q)
-    cross, j, tau, q = best
+        cost = d * d
+        if heading_rad is not None and n2 > 0:
+            facing = (ab[0] * math.cos(heading_rad) + ab[1] * math.sin(heading_rad)) / math.sqrt(n2)
+            cost += HEADING_TIE_M ** 2 * 0.5 * (1.0 - facing)
+        if cost < best[0]:
+            best = (cost, d, j, tau, q)
+    _cost, cross, j, tau, q = best
     s_c = arc_m[j] + tau * (arc_m[j + 1] - arc_m[j])
     l2 = lookahead_m * lookahead_m
     for k in range(j + 1, len(vertices_m)):
@@ -307,7 +328,7 @@ def _band_sizes(packed: _Packed, params: PursuitParams) -> tuple[int, int]:
 
 
 def _track(packed: _Packed, xy: np.ndarray, progress: np.ndarray, segment: np.ndarray,
-           params: PursuitParams, band: tuple[int, int]) -> _Track:
+           params: PursuitParams, band: tuple[int, int], heading: np.ndarray | None = None) -> _Track:
     """Vectorized :func:`lookahead_point` over a band of segments around each vehicle's progress.
 
     Written with separate x / y arrays (no einsum, few temporaries): for a fleet of
@@ -327,14 +348,26 @@ def _track(packed: _Packed, xy: np.ndarray, progress: np.ndarray, segment: np.nd
     relx, rely = px - ax, py - ay
     tau = (relx * abx + rely * aby) / np.where(n2 > 0, n2, 1.0)
     tau = np.minimum(np.maximum(tau, 0.0), 1.0)
+    prog = progress[:, None]
+    lo_s, hi_s = prog - params.search_back_m, prog + params.search_ahead_m
+    length = s[:, 1:] - s[:, :-1]
+    positive = length > 0
+    safe = np.where(positive, length, 1.0)
+    t_lo = np.maximum((lo_s - s[:, :-1]) / safe, 0.0)
+    t_hi = np.minimum((hi_s - s[:, :-1]) / safe, 1.0)
+    clip = positive & (t_lo <= t_hi)  # stay inside the search window along the path
+    tau = np.where(clip, np.minimum(np.maximum(tau, t_lo), t_hi), tau)
     dx, dy = relx - tau * abx, rely - tau * aby
     d2 = dx * dx + dy * dy
-    prog = progress[:, None]
     ok = (cols[:, 1:] > cols[:, :-1]) & (
-        ((s[:, 1:] >= prog - params.search_back_m) & (s[:, :-1] <= prog + params.search_ahead_m))
+        ((s[:, 1:] >= lo_s) & (s[:, :-1] <= hi_s))
         | ((s[:, :-1] <= prog) & (prog <= s[:, 1:])))
     ok[:, 0] |= ~ok.any(axis=1)
-    j = np.where(ok, d2, np.inf).argmin(axis=1)
+    cost = d2
+    if heading is not None:
+        facing = (abx * np.cos(heading)[:, None] + aby * np.sin(heading)[:, None]) / np.sqrt(np.where(n2 > 0, n2, 1.0))
+        cost = d2 + np.where(n2 > 0, HEADING_TIE_M ** 2 * 0.5 * (1.0 - facing), 0.0)
+    j = np.where(ok, cost, np.inf).argmin(axis=1)
     r = np.arange(n)
     tj = tau[r, j]
     qx, qy = ax[r, j] + tj * abx[r, j], ay[r, j] + tj * aby[r, j]
@@ -468,7 +501,8 @@ class PurePursuit:
         n = len(self.ids)
         xy = np.where(present[:, None], xyt[:, :2], self._packed.end_m if n else xyt[:, :2])
         theta = np.where(present, xyt[:, 2], 0.0)
-        track = _track(self._packed, xy, self.progress_m, self._segment, p, self._band)
+        travel = theta + math.pi if p.reverse else theta  # the direction of travel breaks cusp ties
+        track = _track(self._packed, xy, self.progress_m, self._segment, p, self._band, np.where(present, travel, 0.0))
         upd = present & ~self.done
         self.progress_m = np.where(upd, track.progress, self.progress_m)
         self._segment = np.where(upd, track.segment, self._segment)

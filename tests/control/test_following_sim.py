@@ -8,7 +8,7 @@ import pytest
 import mvp.fleet
 from mvp.control.formation import dance, formation_plan
 from mvp.control.handdrawn import path_from_drawing
-from mvp.control.path import line
+from mvp.control.path import Path, line
 from mvp.control.pursuit import PurePursuit, PursuitParams
 from mvp.control.scenarios import dance_run, figure_eight_run
 from mvp.control.sync import SyncFollower
@@ -119,6 +119,30 @@ def test_reverse_following_on_the_simulator(sim):
     assert pp.done.all()
     assert abs(truth.x - 1.0) < 0.015 and abs(truth.y - 0.45) < 0.01
     assert math.cos(truth.theta) < -0.99                    # it still faces backwards
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_a_path_that_folds_back_is_followed_out_and_back(sim, seed):
+    """Out along a line and back on the same line: both legs are equally near everywhere, so
+    only the vehicle's heading tells which leg it is on. It must reach the far end (less the
+    look-ahead, as pure pursuit cuts every corner) and come home; before the heading tie-break
+    the progress point jumped between the legs and the vehicle never returned."""
+    fleet = sim(1, seed=seed)
+    a, b = np.array([0.4, 0.45]), np.array([1.0, 0.45])
+    path = Path(np.vstack([np.linspace(a, b, 13), np.linspace(b, a, 13)[1:]]))
+    fleet.place({1: Pose(*a, 0.0)})
+    params = PursuitParams(speed_m_s=0.08)
+    pp = PurePursuit({1: path}, params)
+    far = 0.0
+    for t in fleet.run(hz=30, seconds=30):
+        fleet.drive(pp(fleet.poses(), t))
+        far = max(far, fleet.sim.x[0])
+        if pp.done.all():
+            break
+    truth = fleet.true_poses()[1]
+    assert pp.done.all(), "the vehicle should have come back to the start"
+    assert far > b[0] - params.lookahead_m - 0.005
+    assert math.hypot(truth.x - a[0], truth.y - a[1]) <= 0.015
 
 
 class _FleetAPIOnly:

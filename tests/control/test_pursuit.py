@@ -149,7 +149,8 @@ def test_vectorized_follower_matches_the_one_vehicle_reference():
     for row, vid in enumerate(paths):
         v = paths[vid].points_m
         arc = paths[vid].arc_lengths_m
-        target, s, _, cross, _ = lookahead_point(v, arc, [poses[vid].x, poses[vid].y], 0.06, 0.0, 0.03, 0.1)
+        target, s, _, cross, _ = lookahead_point(v, arc, [poses[vid].x, poses[vid].y], 0.06, 0.0, 0.03, 0.1,
+                                                 heading_rad=poses[vid].theta)
         assert np.allclose(pp.last_target_m[row], target, atol=1e-9)
         assert pp.progress_m[row] == pytest.approx(s, abs=1e-9)
         assert cmd.cross_track_m[row] == pytest.approx(cross, abs=1e-9)
@@ -182,3 +183,23 @@ def test_plain_waypoint_arrays_are_open_paths():
     pp = PurePursuit({1: [[0.0, 0.1], [1.0, 0.1]]}, PursuitParams(lookahead_m=0.2))
     pp({1: Pose(0.0, 0.0, 0.0)})
     assert pp.last_curvature_1_m[0] == pytest.approx(5.0)
+
+
+def test_on_a_folded_path_the_heading_picks_the_leg():
+    """Out to x = 0.3 and back on the same line: at x = 0.28 the way out (s = 0.28) and the way
+    back (s = 0.32) are both 0 m away; facing +x it is the way out, facing -x the way back."""
+    v = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.0]])
+    arc = np.array([0.0, 0.3, 0.6])
+    out = lookahead_point(v, arc, [0.28, 0.0], 0.04, 0.27, 0.03, 0.06, heading_rad=0.0)
+    back = lookahead_point(v, arc, [0.28, 0.0], 0.04, 0.29, 0.03, 0.06, heading_rad=math.pi)
+    assert out[1] == pytest.approx(0.28) and out[2] == 0
+    assert back[1] == pytest.approx(0.32) and back[2] == 1
+
+
+def test_the_progress_point_never_leaves_the_search_window():
+    """On the way back (segment 1) the nearest point to a vehicle at x = 0.1 is s = 0.5, but the
+    last progress was 0.31: the new one may be at most search_ahead (6 cm) further."""
+    v = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.0]])
+    arc = np.array([0.0, 0.3, 0.6])
+    _t, s, j, cross, _ = lookahead_point(v, arc, [0.1, 0.0], 0.04, 0.31, 0.03, 0.06, heading_rad=math.pi)
+    assert j == 1 and s == pytest.approx(0.37) and cross == pytest.approx(0.13)
