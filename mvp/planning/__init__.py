@@ -6,6 +6,9 @@
   conflict checker, lower bounds;
 - :mod:`~mvp.planning.milp`: optimal makespan, MinMaxDist and total distance by the
   time-expanded integer program (HiGHS through ``scipy.optimize.milp``);
+- :mod:`~mvp.planning.cbs`: conflict-based search, which proves the labelled total
+  distance optimal (:mod:`~mvp.planning.cbs_kernel` its compiled inner loops), and
+  :mod:`~mvp.planning.repair`, which improves a plan's total distance first;
 - :mod:`~mvp.planning.prioritized`: the fast bounded-suboptimal planner for large fleets;
 - :mod:`~mvp.planning.exhaustive`: a brute-force reference for tiny instances;
 - :mod:`~mvp.planning.timing`: plans to time-synchronized trajectories, separation check;
@@ -29,7 +32,8 @@ Example
 from .hexgrid import HexGrid, HexGridSpec, honeycomb_spacing_m
 from .milp import MilpOptions, plan_optimal
 from .obstacles import BoxObstacle, CircleObstacle
-from .orca import OrcaController, OrcaParams, OrcaSim, holonomic_to_twist, orca_velocities, velocities_to_thrusts
+from .orca import (GiveWay, OrcaController, OrcaParams, OrcaSim, holonomic_to_twist, orca_velocities,
+                   velocities_to_thrusts)
 from .prioritized import plan_prioritized
 from .problem import OBJECTIVES, Conflict, Plan, Problem, find_conflicts, lower_bound, objective_value
 from .scenarios import circle_swap, random_problem, swap_across
@@ -40,6 +44,7 @@ __all__ = [
     "OBJECTIVES", "Conflict", "Plan", "Problem", "find_conflicts", "lower_bound", "objective_value",
     "MilpOptions", "plan_optimal", "plan_prioritized",
     "Separation", "TimingParams", "plan_trajectories", "separation", "step_times",
-    "OrcaController", "OrcaParams", "OrcaSim", "holonomic_to_twist", "orca_velocities", "velocities_to_thrusts",
+    "GiveWay", "OrcaController", "OrcaParams", "OrcaSim", "holonomic_to_twist", "orca_velocities",
+    "velocities_to_thrusts",
     "circle_swap", "random_problem", "swap_across",
 ]
