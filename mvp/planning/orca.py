@@ -17,7 +17,12 @@ Static obstacles and arena walls are half-planes too (placed first, never
 relaxed): an agent at distance ``d`` from an obstacle point may approach it at
 most at ``(d - r) / time_horizon_obst_s``.
 
-Every step runs for all agents at once (one numpy pass per half-plane index).
+Every step runs for all agents at once: the 2-D program with one numpy pass per
+half-plane index; the 3-D fallback, for only the agents whose 2-D program is
+infeasible, with each projected sub-program solved in closed form for a batch of
+agents at a time (one batch per line any agent takes, usually two or three).
+:class:`OrcaController` adds a deadlock breaker (:class:`GiveWay`): vehicles parked
+on their goals step aside for a vehicle that has stopped making progress.
 
 :func:`holonomic_to_twist` maps a planar velocity to the differential drive
 through a point ``offset_m`` ahead of the axle (exact for that point), and
@@ -37,8 +42,8 @@ from ..arena import Arena
 from ..vehicle import MICRO_MVP, VehicleSpec, twist_to_thrusts
 from .obstacles import Obstacle
 
-__all__ = ["OrcaParams", "orca_velocities", "OrcaSim", "holonomic_to_twist", "velocities_to_thrusts",
-           "control_point_radius_m", "static_lines"]
+__all__ = ["OrcaParams", "GiveWay", "orca_velocities", "OrcaSim", "OrcaController", "holonomic_to_twist",
+           "velocities_to_thrusts", "control_points", "control_point_radius_m", "static_lines"]
 
 _EPS = 1e-5  # RVO2's RVO_EPSILON
 
@@ -198,127 +203,173 @@ def static_lines(pos: np.ndarray, radius: np.ndarray, params: OrcaParams, arena:
 
 
 # ------------------------------------------------------------------------------ linear programs
-# Lines are held as four (N, L) arrays: point x / y, direction x / y (separate arrays keep every
-# numpy call on contiguous data; for a hundred agents the cost is the number of calls).
+# Inside the programs points and directions are complex numbers x + iy: det(a, b) = Im(conj(a) b) and
+# a . b = Re(conj(a) b), so each step is one numpy call for both coordinates (for a hundred agents the
+# cost is the number of calls, not the arithmetic).
 
-def _lp1_bounds(px, py, dx, dy, valid, radius):
+def _lp1_bounds(P, D, valid, radius, earlier_only=True):
     """For every line ``i`` at once, the interval ``[t_left, t_right]`` RVO2's linearProgram1 finds along it.
 
     linearProgram1 on line ``i`` clips the line to the speed disc and to every
-    earlier valid line ``j < i``; that interval does not depend on the current
-    result, so all of them are computed here in one pass over (N, L, L) arrays.
-    Returns ``(t_left, t_right, ok)``, each (N, L); ``ok`` False where the program fails.
+    earlier valid line ``j < i`` (every other line when not ``earlier_only``); that
+    interval does not depend on the current result, so all of them are computed
+    here in one pass over (N, L, L) arrays. ``P``, ``D``: complex points and
+    directions (N, L). Returns ``(t_left, t_right, ok)``, each (N, L); ``ok`` False
+    where the program fails.
     """
-    lines = px.shape[1]
-    dot = px * dx + py * dy
-    disc = dot * dot + (radius * radius)[:, None] - (px * px + py * py)
+    lines = P.shape[1]
+    dot = (P.conj() * D).real
+    disc = dot * dot + (radius * radius)[:, None] - (P.real * P.real + P.imag * P.imag)
     ok = disc >= 0.0
     sq = np.sqrt(np.maximum(disc, 0.0))
     t_left = -dot - sq
     t_right = -dot + sq
     if lines > 1:
-        # pair (i, j): line i (axis 1) clipped by line j (axis 2), for j < i
-        denom = dx[:, :, None] * dy[:, None, :] - dy[:, :, None] * dx[:, None, :]
-        numer = dx[:, None, :] * (py[:, :, None] - py[:, None, :]) - dy[:, None, :] * (px[:, :, None] - px[:, None, :])
-        earlier = np.tri(lines, lines, -1, dtype=bool)[None] & valid[:, None, :]
+        # pair (i, j): line i (axis 1) clipped by line j (axis 2)
+        dc = D.conj()
+        denom = (dc[:, :, None] * D[:, None, :]).imag                    # det(d_i, d_j)
+        numer = ((P[:, :, None] - P[:, None, :]) * dc[:, None, :]).imag   # det(d_j, p_i - p_j)
+        pair = np.tri(lines, lines, -1, dtype=bool) if earlier_only else ~np.eye(lines, dtype=bool)
+        clip = pair[None] & valid[:, None, :]
         parallel = np.abs(denom) <= _EPS
-        ok &= ~(earlier & parallel & (numer < 0.0)).any(axis=2)
+        ok &= ~(clip & parallel & (numer < 0.0)).any(axis=2)
         t = numer / np.where(parallel, 1.0, denom)
-        live = earlier & ~parallel
-        pos = denom >= 0.0
-        t_right = np.minimum(t_right, np.where(live & pos, t, np.inf).min(axis=2))
-        t_left = np.maximum(t_left, np.where(live & ~pos, t, -np.inf).max(axis=2))
+        live = clip & ~parallel
+        up = denom >= 0.0
+        t_right = np.minimum(t_right, np.where(live & up, t, np.inf).min(axis=2))
+        t_left = np.maximum(t_left, np.where(live & ~up, t, -np.inf).max(axis=2))
         ok &= t_left <= t_right
     return t_left, t_right, ok
 
 
-def _lp2(px, py, dx, dy, valid, radius, ox, oy, direction_opt=False):
-    """RVO2's linearProgram2 for all agents at once: (result x, result y, index of the failing line or L)."""
-    n, lines = px.shape
-    if direction_opt:
-        rx, ry = ox * radius, oy * radius
-    else:
-        speed = np.sqrt(ox * ox + oy * oy)
-        scale = np.where(speed > radius, radius / np.where(speed > 0, speed, 1.0), 1.0)
-        rx, ry = ox * scale, oy * scale
+def _lp2(P, D, valid, radius, opt):
+    """RVO2's linearProgram2 (velocity closest to ``opt``) for all agents at once.
+
+    ``P``, ``D`` (N, L) and ``opt`` (N,) complex. Returns ``(result (N,) complex,
+    index of the failing line or L)``; where it fails, the result is the one
+    reached before that line (where linearProgram3 starts).
+    """
+    n, lines = P.shape
+    speed = np.abs(opt)
+    r = opt * np.where(speed > radius, radius / np.where(speed > 0, speed, 1.0), 1.0)
     fail = np.full(n, lines, dtype=np.int64)
     if lines == 0:
-        return rx, ry, fail
-    t_left, t_right, ok = _lp1_bounds(px, py, dx, dy, valid, radius)
-    if direction_opt:
-        t_opt = np.where(ox[:, None] * dx + oy[:, None] * dy > 0.0, t_right, t_left)
+        return r, fail
+    t_left, t_right, ok = _lp1_bounds(P, D, valid, radius)
+    Dc = D.conj()
+    # t of the projection of opt on every line, clamped to the line's interval
+    t_all = np.minimum(np.maximum(((opt[:, None] - P) * Dc).real, t_left), t_right)
+    best = P + t_all * D
     active = np.ones(n, dtype=bool)
     any_valid = valid.any(axis=0)
     for i in range(lines):
         if not any_valid[i]:
             continue
-        pxi, pyi, dxi, dyi = px[:, i], py[:, i], dx[:, i], dy[:, i]
-        viol = active & valid[:, i] & (dxi * (pyi - ry) - dyi * (pxi - rx) > 0.0)
+        viol = active & valid[:, i] & (((P[:, i] - r) * Dc[:, i]).imag > 0.0)   # det(d, p - r) > 0
         if not viol.any():
             continue
-        good = viol & ok[:, i]
-        if direction_opt:
-            t = t_opt[:, i]
-        else:
-            t = np.minimum(np.maximum(dxi * (ox - pxi) + dyi * (oy - pyi), t_left[:, i]), t_right[:, i])
-        rx = np.where(good, pxi + t * dxi, rx)
-        ry = np.where(good, pyi + t * dyi, ry)
+        r = np.where(viol & ok[:, i], best[:, i], r)
         bad = viol & ~ok[:, i]
         if bad.any():
             fail[bad] = i
             active &= ~bad
-    return rx, ry, fail
+    return r, fail
 
 
-def _lp3(px, py, dx, dy, valid, num_obst, fail, radius, rx, ry):
-    """RVO2's linearProgram3, for all agents whose 2-D program failed at once (in place on ``rx, ry``)."""
-    lines = px.shape[1]
+def _lp2_direction(P, D, valid, radius, o):
+    """linearProgram2 in its direction mode (maximise ``o . v`` over the speed disc and the half-planes)
+    for every row at once, in closed form instead of incrementally.
+
+    Points ``P``, directions ``D`` (R, L) and the direction ``o`` (R,) are complex
+    (``x + iy``). The optimum is ``o * radius`` when that point is feasible, else the
+    end of the feasible segment of some line (the line clipped by the disc and by
+    *every* other line) with the largest ``o . v``: the point RVO2's incremental
+    program reaches. Returns ``(v, ok)``, ``v`` complex (R,); ``ok`` False where the
+    program is infeasible (RVO2 then keeps its previous result).
+    """
+    t_left, t_right, seg = _lp1_bounds(P, D, valid, radius, earlier_only=False)
+    seg &= valid
+    oc = o.conj()[:, None]
+    t_opt = np.where((oc * D).real > 0.0, t_right, t_left)
+    c = P + t_opt * D
+    value = np.where(seg, (oc * c).real, -np.inf)
+    best = np.argmax(value, axis=1)
+    rows = np.arange(len(P))
+    v, ok = c[rows, best], seg[rows, best]
+    q = o * radius                                     # the disc's own optimum, where no line cuts it off
+    free = ~(valid & (((P - q[:, None]) * D.conj()).imag > 0.0)).any(axis=1)   # det(d, p - q) > 0: violated
+    return np.where(free, q, v), free | ok
+
+
+def _lp3(P_all, D_all, valid, num_obst, fail, radius, result):
+    """RVO2's linearProgram3 for the agents whose 2-D program failed; returns the new ``result`` (N,) complex.
+
+    linearProgram3 walks the lines from the failing one on and, at each line ``i``
+    the current result violates by more than the violation so far, solves a 2-D
+    program over the lines before ``i`` projected onto it (which does not depend on
+    the result). Here the projected lines of every (agent, line) pair the walk may
+    reach are built at once; then each round finds every agent's next such line
+    and solves all their programs in one batch (:func:`_lp2_direction`): as many
+    rounds as the most lines any agent takes, instead of one per line with a loop
+    per line inside.
+    """
+    lines = P_all.shape[1]
     agents = np.flatnonzero(fail < lines)
     if agents.size == 0:
-        return rx, ry
-    PX, PY, DX, DY, V = px[agents], py[agents], dx[agents], dy[agents], valid[agents]
-    R, begin = radius[agents], fail[agents]
-    sx, sy = rx[agents], ry[agents]
+        return result
+    P, D, V = P_all[agents], D_all[agents], valid[agents]
+    R = radius[agents]
+    # projected lines for each (agent a, line i >= its failing line), agent lines j < i
+    reach = (np.arange(lines)[None, :] >= fail[agents][:, None]) & V
+    ra, ri = np.nonzero(reach)
+    row_of = np.full((agents.size, lines), -1, dtype=np.int64)
+    row_of[ra, ri] = np.arange(ra.size)
+    nj = max(int(ri.max()) - num_obst, 0)
+    j = num_obst + np.arange(nj)
+    di = D[ra, ri][:, None]
+    pi = P[ra, ri][:, None]
+    pj, dj = P[ra][:, j], D[ra][:, j]
+    cross = di.conj() * dj
+    det_ij = cross.imag
+    par = np.abs(det_ij) <= _EPS
+    same = par & (cross.real > 0.0)
+    f = ((pi - pj) * dj.conj()).imag / np.where(par, 1.0, det_ij)      # det(d_j, p_i - p_j) / det(d_i, d_j)
+    lp = np.where(par, 0.5 * (pi + pj), pi + f * di)
+    e = dj - di
+    norm = np.abs(e)
+    e = e / np.where(norm > 0, norm, 1.0)
+    qv = V[ra][:, j] & ~same & (j[None, :] < ri[:, None])
+    if num_obst:
+        lp = np.concatenate([P[ra, :num_obst], lp], axis=1)
+        e = np.concatenate([D[ra, :num_obst], e], axis=1)
+        qv = np.concatenate([V[ra, :num_obst], qv], axis=1)
+    o = 1j * di[:, 0]                                   # (-d_y, d_x): into the half-plane of line i
+    # the walk, one round per line taken
+    cur = fail[agents].copy()
+    s = result[agents]
     distance = np.zeros(agents.size)
-    for i in range(int(begin.min()), lines):
-        pix, piy, dix, diy = PX[:, i], PY[:, i], DX[:, i], DY[:, i]
-        act = (i >= begin) & V[:, i] & (dix * (piy - sy) - diy * (pix - sx) > distance)
-        a = np.flatnonzero(act)
-        if a.size == 0:
-            continue
-        pix, piy, dix, diy = pix[a], piy[a], dix[a], diy[a]
-        if i > num_obst:
-            pjx, pjy, djx, djy = PX[a, num_obst:i], PY[a, num_obst:i], DX[a, num_obst:i], DY[a, num_obst:i]
-            det_ij = dix[:, None] * djy - diy[:, None] * djx
-            par = np.abs(det_ij) <= _EPS
-            same = par & (dix[:, None] * djx + diy[:, None] * djy > 0.0)
-            f = (djx * (piy[:, None] - pjy) - djy * (pix[:, None] - pjx)) / np.where(par, 1.0, det_ij)
-            lpx = np.where(par, 0.5 * (pix[:, None] + pjx), pix[:, None] + f * dix[:, None])
-            lpy = np.where(par, 0.5 * (piy[:, None] + pjy), piy[:, None] + f * diy[:, None])
-            ex, ey = djx - dix[:, None], djy - diy[:, None]
-            norm = np.sqrt(ex * ex + ey * ey)
-            norm = np.where(norm > 0, norm, 1.0)
-            qpx = np.concatenate([PX[a, :num_obst], lpx], axis=1)
-            qpy = np.concatenate([PY[a, :num_obst], lpy], axis=1)
-            qdx = np.concatenate([DX[a, :num_obst], ex / norm], axis=1)
-            qdy = np.concatenate([DY[a, :num_obst], ey / norm], axis=1)
-            qv = np.concatenate([V[a, :num_obst], V[a, num_obst:i] & ~same], axis=1)
-        else:
-            qpx, qpy, qdx, qdy, qv = PX[a, :num_obst], PY[a, :num_obst], DX[a, :num_obst], DY[a, :num_obst], \
-                V[a, :num_obst]
-        nx, ny, f2 = _lp2(qpx, qpy, qdx, qdy, qv, R[a], -diy, dix.copy(), direction_opt=True)
-        ok = f2 >= qpx.shape[1]
-        sx[a[ok]] = nx[ok]
-        sy[a[ok]] = ny[ok]
-        distance[a] = dix * (piy - sy[a]) - diy * (pix - sx[a])
-    rx[agents] = sx
-    ry[agents] = sy
-    return rx, ry
+    col = np.arange(lines)[None, :]
+    Dc = D.conj()
+    while True:
+        viol = ((P - s[:, None]) * Dc).imag                # det(d, p - s)
+        hit = V & (col >= cur[:, None]) & (viol > distance[:, None])
+        live = np.flatnonzero(hit.any(axis=1))
+        if live.size == 0:
+            break
+        i = np.argmax(hit[live], axis=1)
+        r = row_of[live, i]
+        v, ok = _lp2_direction(lp[r], e[r], qv[r], R[live], o[r])
+        s[live] = np.where(ok, v, s[live])
+        distance[live] = ((P[live, i] - s[live]) * Dc[live, i]).imag
+        cur[live] = i + 1
+    result = result.copy()
+    result[agents] = s
+    return result
 
 
 def orca_velocities(positions_m, velocities_m_s, pref_velocities_m_s, params: OrcaParams = OrcaParams(),
                     radii_m=None, max_speeds_m_s=None, arena: Arena | None = None,
-                    obstacles: Sequence[Obstacle] = ()) -> np.ndarray:
+                    obstacles: Sequence[Obstacle] = (), static_margin_m: float = 0.0) -> np.ndarray:
     """New collision-avoiding velocities for ``N`` disc agents (one ORCA step, no position update).
 
     Parameters
@@ -332,6 +383,8 @@ def orca_velocities(positions_m, velocities_m_s, pref_velocities_m_s, params: Or
         Keep agents inside its walls.
     obstacles : sequence of Obstacle
         Static discs / boxes to keep off.
+    static_margin_m : float
+        Extra clearance kept from walls and obstacles (added to the radii there), m.
 
     Returns
     -------
@@ -348,16 +401,16 @@ def orca_velocities(positions_m, velocities_m_s, pref_velocities_m_s, params: Or
         return np.zeros((0, 2))
     idx, valid = _neighbours(pos, params)
     a_point, a_dir = _agent_lines(pos, vel, radius, idx, valid, params)
-    s_point, s_dir = static_lines(pos, radius, params, arena, obstacles)
+    s_point, s_dir = static_lines(pos, radius + float(static_margin_m), params, arena, obstacles)
     num_obst = s_point.shape[1]
     point = np.concatenate([s_point, a_point], axis=1)
     direc = np.concatenate([s_dir, a_dir], axis=1)
     mask = np.concatenate([np.ones((n, num_obst), bool), valid], axis=1)
-    px, py = np.ascontiguousarray(point[..., 0]), np.ascontiguousarray(point[..., 1])
-    dx, dy = np.ascontiguousarray(direc[..., 0]), np.ascontiguousarray(direc[..., 1])
-    rx, ry, fail = _lp2(px, py, dx, dy, mask, vmax, pref[:, 0].copy(), pref[:, 1].copy())
-    rx, ry = _lp3(px, py, dx, dy, mask, num_obst, fail, vmax, rx, ry)
-    return np.stack([rx, ry], axis=1)
+    P = point[..., 0] + 1j * point[..., 1]
+    D = direc[..., 0] + 1j * direc[..., 1]
+    r, fail = _lp2(P, D, mask, vmax, pref[:, 0] + 1j * pref[:, 1])
+    r = _lp3(P, D, mask, num_obst, fail, vmax, r)
+    return np.stack([r.real, r.imag], axis=1)
 
 
 def _array(a, name: str, n: int | None = None) -> np.ndarray:
@@ -485,6 +538,101 @@ def control_points(xy_theta: np.ndarray, offset_m: float = 0.01) -> np.ndarray:
     return p[:, :2] + offset_m * np.stack([np.cos(p[:, 2]), np.sin(p[:, 2])], axis=1)
 
 
+@dataclass(frozen=True)
+class GiveWay:
+    """How :class:`OrcaController` breaks a deadlock against vehicles parked on their goals.
+
+    Parameters
+    ----------
+    stuck_after_s : float
+        A vehicle away from its goal whose distance to it has not shrunk by
+        ``progress_m`` for this long is *stuck*, s (> 0).
+    progress_m : float
+        Progress that counts, m (> 0).
+    stuck_beyond_m : float
+        Only a vehicle farther than this from its goal can be stuck, m (> 0; nearer
+        ones are parking, where camera noise alone stalls the distance).
+    hold_s : float
+        Vehicles give way to a stuck vehicle for this long after it was last found
+        stuck, s (>= 0).
+    settled_m : float
+        Only vehicles this close to their own goals give way, m (>= 0).
+    range_m : float
+        ... and only those this close to the stuck vehicle, m (> 0).
+    speed_fraction : float
+        Speed of stepping aside, as a fraction of the top ORCA speed, in (0, 1].
+    enabled : bool
+        False turns giving way off.
+    """
+
+    stuck_after_s: float = 2.0
+    progress_m: float = 0.01
+    stuck_beyond_m: float = 0.05
+    hold_s: float = 4.0
+    settled_m: float = 0.15
+    range_m: float = 0.3
+    speed_fraction: float = 0.3
+    enabled: bool = True
+
+    def __post_init__(self) -> None:
+        for name, lo, closed in (("stuck_after_s", 0.0, False), ("progress_m", 0.0, False),
+                                 ("stuck_beyond_m", 0.0, False), ("hold_s", 0.0, True),
+                                 ("settled_m", 0.0, True), ("range_m", 0.0, False)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and (v >= lo if closed else v > lo)):
+                raise ValueError(f"GiveWay.{name} must be a finite number {'>=' if closed else '>'} {lo}; got {v!r}")
+        if not (isinstance(self.speed_fraction, (int, float)) and 0 < self.speed_fraction <= 1):
+            raise ValueError(f"GiveWay.speed_fraction must be in (0, 1]; got {self.speed_fraction!r}")
+
+
+class _GiveWayState:
+    """Per vehicle: the best distance to its goal so far, when it last improved, until when others give way."""
+
+    def __init__(self, n: int) -> None:
+        self.best = np.full(n, np.inf)
+        self.since = np.zeros(n)
+        self.until = np.full(n, -np.inf)
+
+    def update(self, dist: np.ndarray, now: float, gw: GiveWay) -> np.ndarray:
+        better = dist < self.best - gw.progress_m
+        first = ~np.isfinite(self.best)
+        self.since[better | first] = now
+        self.best[better | first] = dist[better | first]
+        far = dist > gw.stuck_beyond_m
+        found = far & (now - self.since >= gw.stuck_after_s)
+        self.until[found] = now + gw.hold_s
+        # a stuck vehicle that moves on starts its count afresh from where it is
+        self.best[found] = dist[found]
+        self.since[found] = now
+        return far & (now <= self.until)
+
+
+def _make_way(pts: np.ndarray, goals: np.ndarray, dist: np.ndarray, pref: np.ndarray, stuck: np.ndarray,
+              gw: GiveWay, params: OrcaParams) -> np.ndarray:
+    """Preferred velocities with the settled vehicles near a stuck one stepping out of its line of travel."""
+    if not stuck.any():
+        return pref
+    pref = pref.copy()
+    push = np.zeros_like(pref)
+    settled = (dist <= gw.settled_m) & ~stuck
+    for i in np.flatnonzero(stuck):
+        to = goals[i] - pts[i]
+        u = to / max(float(np.hypot(*to)), 1e-9)
+        rel = pts - pts[i]
+        along = rel @ u
+        near = settled & (np.hypot(rel[:, 0], rel[:, 1]) <= gw.range_m) & (along > -params.radius_m)
+        near &= along < dist[i] + params.radius_m      # not beyond its goal
+        for j in np.flatnonzero(near):
+            side = rel[j] - along[j] * u                 # away from the stuck vehicle's line of travel
+            n = float(np.hypot(*side))
+            side = side / n if n > 1e-6 else np.array([-u[1], u[0]])
+            push[j] += side
+    mag = np.hypot(push[:, 0], push[:, 1])
+    moving = mag > 0
+    pref[moving] = push[moving] / mag[moving, None] * (gw.speed_fraction * params.max_speed_m_s)
+    return pref
+
+
 class OrcaController:
     """ORCA online on a differential-drive fleet: poses in, wheel thrusts out, once per control tick.
 
@@ -519,12 +667,31 @@ class OrcaController:
         Farther than ``keep_right_m`` from its goal a vehicle's preferred velocity is
         turned ``keep_right_rad`` to the right (0 to disable): a symmetric crowd
         such as the circle swap then circulates instead of locking up.
+    give_way : GiveWay or None
+        How vehicles already at (or near) their goals step aside for a vehicle that
+        has made no progress for a while (default :class:`GiveWay`; None disables it).
+    wall_margin_m : float
+        Extra clearance from walls and obstacles, m: the wheels cannot follow ORCA's
+        velocities exactly, and a vehicle squeezed along a wall would graze it.
+
+    Notes
+    -----
+    ORCA is purely local: a vehicle whose way to its goal is walled in by vehicles
+    already parked on theirs (in the circle swap: the ring of arrived vehicles and
+    the arena wall, when it came round the outside of the ring) stands still for
+    ever, because parked vehicles have no reason to move and a vehicle that stands
+    still asks nothing of them. :class:`GiveWay` detects such a vehicle (no progress
+    toward its goal for ``stuck_after_s``) and, for ``hold_s`` afterwards, gives the
+    parked vehicles near it and ahead of it a preferred velocity away from its line of
+    travel; ORCA keeps everyone apart while they make room, and they return to their
+    goals afterwards.
     """
 
     def __init__(self, goals_m, spec: VehicleSpec = MICRO_MVP, params: OrcaParams | None = None,
                  arena: Arena | None = None, obstacles: Sequence[Obstacle] = (), offset_m: float = 0.01,
                  hz: float = 30.0, margin_m: float = 0.002, speed_fraction: float = 0.5, cap: float = 0.7,
-                 goal_tolerance_m: float = 0.01, keep_right_rad: float = 0.3, keep_right_m: float = 0.1) -> None:
+                 goal_tolerance_m: float = 0.01, keep_right_rad: float = 0.3, keep_right_m: float = 0.1,
+                 give_way: GiveWay | None = GiveWay(), wall_margin_m: float = 0.005) -> None:
         self.ids = tuple(int(v) for v in goals_m)
         self.goals = np.array([np.asarray(goals_m[v], float).reshape(2) for v in self.ids])
         self.spec, self.arena, self.obstacles = spec, arena, tuple(obstacles)
@@ -536,6 +703,14 @@ class OrcaController:
         self.params = params
         self.velocity = np.zeros((len(self.ids), 2))
         self.last_pose = None
+        if give_way is not None and not isinstance(give_way, GiveWay):
+            raise TypeError(f"give_way must be a GiveWay or None; got {type(give_way).__name__}")
+        self.give_way = GiveWay(enabled=False) if give_way is None else give_way
+        if not (isinstance(wall_margin_m, (int, float)) and math.isfinite(wall_margin_m) and wall_margin_m >= 0):
+            raise ValueError(f"wall_margin_m must be a finite number >= 0 metres; got {wall_margin_m!r}")
+        self.wall_margin_m = float(wall_margin_m)
+        self._way = _GiveWayState(len(self.ids))
+        self._ticks = 0
 
     def __call__(self, poses, time_s: float | None = None) -> dict:
         """Thrusts ``{vehicle_id: (left, right)}`` for the poses seen now (missing vehicles keep their last pose)."""
@@ -555,13 +730,21 @@ class OrcaController:
         d = np.hypot(to[:, 0], to[:, 1])
         p = self.params
         speed = np.minimum(p.max_speed_m_s, d / max(p.time_horizon_obst_s, p.time_step_s))
-        pref = _keep_right(to * (speed / np.where(d > 0, d, 1.0))[:, None], d, self.keep_right_rad,
-                           self.keep_right_m)
+        straight = to * (speed / np.where(d > 0, d, 1.0))[:, None]
+        pref = _keep_right(straight, d, self.keep_right_rad, self.keep_right_m)
         pref[d <= self.tol] = 0.0
-        vel = orca_velocities(pts, self.velocity, pref, p, arena=self.arena, obstacles=self.obstacles)
+        now = self._ticks * p.time_step_s if time_s is None else float(time_s)
+        self._ticks += 1
+        if self.give_way.enabled:
+            stuck = self._way.update(d, now, self.give_way)
+            # a stuck vehicle heads straight for its goal: the keep-right turn would press it into a wall
+            pref[stuck] = straight[stuck]
+            pref = _make_way(pts, self.goals, d, pref, stuck, self.give_way, p)
+        vel = orca_velocities(pts, self.velocity, pref, p, arena=self.arena, obstacles=self.obstacles,
+                              static_margin_m=self.wall_margin_m)
         self.velocity = vel
         left, right = velocities_to_thrusts(vel, xyt[:, 2], self.offset_m, self.spec, self.cap)
         left, right = np.atleast_1d(left), np.atleast_1d(right)
         # a vehicle at its goal has no preferred velocity but keeps its ORCA velocity: it gives way
-        stop = (d <= self.tol) & (np.hypot(vel[:, 0], vel[:, 1]) < 1e-3)
+        stop = (d <= self.tol) & (np.hypot(vel[:, 0], vel[:, 1]) < 1e-3) & (np.hypot(pref[:, 0], pref[:, 1]) == 0)
         return {v: ((0.0, 0.0) if stop[k] else (float(left[k]), float(right[k]))) for k, v in enumerate(self.ids)}

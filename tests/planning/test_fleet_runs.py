@@ -44,16 +44,29 @@ def test_plan_follow_all_arrive_without_collisions(n, seed, objective):
     assert worst["err"] < 0.04   # the synchronized follower keeps every vehicle near its schedule
 
 
-def test_orca_circle_swap_of_twenty_without_collisions():
+@pytest.mark.parametrize("seed", range(10))
+def test_orca_circle_swap_of_twenty_without_collisions(seed):
+    """Every simulator seed (motor faults, camera noise): all twenty arrive, no contact with each other or the walls.
+
+    Without giving way (``give_way=None``) some seeds leave a vehicle walled in for ever by the
+    ring of vehicles already parked on their goals and the arena wall.
+    """
     n, offset = 20, 0.005
-    fleet = mvp.Fleet.sim(n, seed=1)
+    fleet = mvp.Fleet.sim(n, seed=seed)
     starts, goals, headings = circle_swap(n, fleet.arena, radius_m=0.38)
     fleet.place({v: mvp.Pose(float(s[0] - offset * math.cos(h)), float(s[1] - offset * math.sin(h)), float(h))
                  for v, s, h in zip(fleet.ids, starts, headings)})
-    ctl = OrcaController(dict(zip(fleet.ids, goals)), spec=fleet.spec, arena=fleet.arena, offset_m=offset,
-                         margin_m=0.0, hz=30)
-    for _ in fleet.run(hz=30, seconds=90):
+    ctl = OrcaController(dict(zip(fleet.ids, goals)), spec=fleet.spec, arena=fleet.arena, offset_m=offset, hz=30)
+    settled = 0
+    for k, _ in enumerate(fleet.run(hz=30, seconds=90)):
         fleet.drive(ctl(fleet.poses(), fleet.time))
+        if k % 15 == 0:
+            truth = fleet.sim.true_poses()
+            pts = control_points(np.array([[truth[v].x, truth[v].y, truth[v].theta] for v in fleet.ids]), offset)
+            settled = settled + 1 if np.hypot(*(pts - goals).T).max() < 0.015 else 0
+            if settled >= 4:      # everyone within 15 mm for 1.5 s
+                break
+    fleet.stop()
     report = fleet.check()
     assert report.collisions == [] and report.boundary == [], report.reasons
     truth = fleet.sim.true_poses()

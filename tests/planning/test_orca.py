@@ -39,8 +39,8 @@ def _lines_and_feasible(pos, vel, pref, params):
     n = len(pos)
     idx, valid = _neighbours(pos, params)
     p, d = _agent_lines(pos, vel, np.full(n, params.radius_m), idx, valid, params)
-    _, _, fail = _lp2(p[..., 0].copy(), p[..., 1].copy(), d[..., 0].copy(), d[..., 1].copy(), valid,
-                      np.full(n, params.max_speed_m_s), pref[:, 0].copy(), pref[:, 1].copy())
+    _, fail = _lp2(p[..., 0] + 1j * p[..., 1], d[..., 0] + 1j * d[..., 1], valid,
+                   np.full(n, params.max_speed_m_s), pref[:, 0] + 1j * pref[:, 1])
     return p, d, valid, fail >= valid.shape[1]
 
 
@@ -148,3 +148,41 @@ def test_bad_orca_input():
         orca_velocities(np.zeros((3, 2)), np.zeros((2, 2)), np.zeros((3, 2)))
     with pytest.raises(ValueError, match="offset_m"):
         holonomic_to_twist(np.zeros((1, 2)), np.zeros(1), 0.0)
+
+
+def test_give_way_settings_are_checked():
+    from mvp.planning import GiveWay
+    from mvp.planning.orca import OrcaController
+
+    with pytest.raises(ValueError, match="stuck_after_s"):
+        GiveWay(stuck_after_s=0)
+    with pytest.raises(ValueError, match="speed_fraction"):
+        GiveWay(speed_fraction=1.5)
+    with pytest.raises(TypeError, match="give_way"):
+        OrcaController({1: (0.5, 0.5)}, give_way="yes")
+    with pytest.raises(ValueError, match="wall_margin_m"):
+        OrcaController({1: (0.5, 0.5)}, wall_margin_m=-0.01)
+
+
+def test_parked_vehicles_make_way_for_a_walled_in_one():
+    """A vehicle making no progress is found stuck; the parked vehicle ahead on its line steps off the line."""
+    from mvp.planning.orca import GiveWay, OrcaController, _GiveWayState, _make_way
+
+    params = OrcaParams(time_step_s=0.1, radius_m=0.05, max_speed_m_s=0.1)
+    gw = GiveWay(stuck_after_s=1.0, hold_s=3.0)
+    state = _GiveWayState(3)
+    pts = np.array([[0.30, 0.06], [0.50, 0.09], [0.40, 0.45]])
+    goals = np.array([[0.70, 0.06], [0.50, 0.09], [0.40, 0.45]])
+    dist = np.hypot(*(goals - pts).T)
+    pref = np.array([[0.1, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    stuck = state.update(dist, 0.0, gw)
+    assert not stuck.any()
+    stuck = state.update(dist, 1.5, gw)          # no progress for 1.5 s: vehicle 0 is stuck
+    assert stuck.tolist() == [True, False, False]
+    out = _make_way(pts, goals, dist, pref, stuck, gw, params)
+    np.testing.assert_allclose(out[0], pref[0])
+    assert out[1, 1] > 0 and abs(out[1, 0]) < 1e-9        # ahead on its line: steps up, off the line
+    assert np.hypot(*out[1]) == pytest.approx(gw.speed_fraction * params.max_speed_m_s)
+    np.testing.assert_allclose(out[2], [0.0, 0.0])         # out of range: stays
+    assert state.update(dist, 10.0, gw).tolist() == [True, False, False]   # found again after another wait
+    assert OrcaController({1: (0.5, 0.5)}, give_way=None).give_way.enabled is False
