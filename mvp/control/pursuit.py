@@ -91,6 +91,11 @@ class PursuitParams:
         (so a self-crossing path such as a figure eight is followed in order); 0.03 m and 0.06 m.
     reverse : bool
         Drive the path backwards (rear first).
+    stop_at_cusps : bool
+        Drive right up to a *cusp* (a waypoint where the path turns by more than 90 degrees,
+        such as a grid plan stepping back the way it came) before turning there, instead of
+        cutting it by about the look-ahead; the vehicle turns once its progress is within
+        ``goal_tolerance_m`` of it. True by default.
     """
 
     lookahead_m: float = 0.04
@@ -104,6 +109,7 @@ class PursuitParams:
     search_back_m: float = 0.03
     search_ahead_m: float = 0.06
     reverse: bool = False
+    stop_at_cusps: bool = True
 
     def __post_init__(self) -> None:
         for name in ("lookahead_m", "goal_tolerance_m", "search_back_m", "search_ahead_m"):
@@ -119,8 +125,9 @@ class PursuitParams:
             raise ValueError(f"PursuitParams.spin_thrust must be in (0, 1]; got {self.spin_thrust!r}")
         if not (isinstance(self.min_speed_fraction, (int, float)) and 0 <= self.min_speed_fraction <= 1):
             raise ValueError(f"PursuitParams.min_speed_fraction must be in [0, 1]; got {self.min_speed_fraction!r}")
-        if not isinstance(self.reverse, bool):
-            raise TypeError(f"PursuitParams.reverse must be a bool; got {self.reverse!r}")
+        for name in ("reverse", "stop_at_cusps"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"PursuitParams.{name} must be a bool; got {getattr(self, name)!r}")
 
 
 def _positive(name: str, value) -> None:
@@ -157,8 +164,28 @@ def _path_arrays(path: Path, laps: int) -> tuple[np.ndarray, np.ndarray, float]:
     return v, arc, (path.length_m if path.closed else math.inf)
 
 
+def cusp_vertices(vertices_m: np.ndarray) -> np.ndarray:
+    """Which waypoints are cusps: the path turns there by more than 90 degrees, shape (K,) bool.
+
+    Repeated waypoints are skipped over: the turn is measured between the segment that ends at
+    the waypoint and the next segment of non-zero length.
+    """
+    v = np.asarray(vertices_m, dtype=float)
+    flags = np.zeros(len(v), dtype=bool)
+    d = np.diff(v, axis=0)
+    moving = (d * d).sum(axis=1) > 0
+    following = -1  # the next segment of non-zero length, scanning backwards
+    for k in range(len(d) - 1, 0, -1):
+        if moving[k]:
+            following = k
+        if moving[k - 1] and following >= k and float(d[k - 1] @ d[following]) < 0.0:
+            flags[k] = True
+    return flags
+
+
 def lookahead_point(vertices_m: np.ndarray, arc_m: np.ndarray, xy_m, lookahead_m: float, progress_m: float,
-                    search_back_m: float = 0.03, search_ahead_m: float = 0.06, heading_rad: float | None = None):
+                    search_back_m: float = 0.03, search_ahead_m: float = 0.06, heading_rad: float | None = None,
+                    cusp_release_m: float | None = None):
     """The pure pursuit target of one vehicle: plain, unvectorized reference.
 
     Parameters
@@ -178,6 +205,9 @@ def lookahead_point(vertices_m: np.ndarray, arc_m: np.ndarray, xy_m, lookahead_m
         The vehicle's direction of travel (its heading; plus pi when it drives rear first).
         Breaks near-ties between segments in favour of the one it faces (see
         :data:`HEADING_TIE_M`), so a path that folds back is followed out, then back.
+    cusp_release_m : float, optional
+        Aim at the next cusp (:func:`cusp_vertices`) within the look-ahead along the path
+        until the progress point is this close to it (``PursuitParams.stop_at_cusps``).
 
     Returns
     -------
@@ -211,6 +241,13 @@ def lookahead_point(vertices_m: np.ndarray, arc_m: np.ndarray, xy_m, lookahead_m
             best = (cost, d, j, tau, q)
     _cost, cross, j, tau, q = best
     s_c = arc_m[j] + tau * (arc_m[j + 1] - arc_m[j])
+    if cusp_release_m is not None:
+        cusps = cusp_vertices(vertices_m)
+        for c in range(j + 1, len(vertices_m)):
+            if arc_m[c] > s_c + lookahead_m:
+                break
+            if cusps[c] and arc_m[c] - s_c > cusp_release_m:
+                return vertices_m[c].copy(), s_c, j, cross, False
     l2 = lookahead_m * lookahead_m
     for k in range(j + 1, len(vertices_m)):
         b = vertices_m[k]
@@ -307,6 +344,10 @@ class _Packed:
         self.flat_x = self.pts[:, :, 0].ravel()
         self.flat_y = self.pts[:, :, 1].ravel()
         self.flat_s = self.arc.ravel()
+        cusp = np.zeros((n, k), dtype=bool)
+        for i, (v, _arc, _lap) in enumerate(arrays):
+            cusp[i, :len(v)] = cusp_vertices(v)
+        self.flat_cusp = cusp.ravel()
 
 
 class _Track:
@@ -406,6 +447,16 @@ def _track(packed: _Packed, xy: np.ndarray, progress: np.ndarray, segment: np.nd
     if no_hit.any():
         tx = np.where(no_hit, vx[:, -1], tx)
         ty = np.where(no_hit, vy[:, -1], ty)
+    if params.stop_at_cusps:  # aim at the next cusp within the look-ahead until the progress reaches it
+        ahead = s - s_c[:, None]
+        cusp = (packed.flat_cusp[flat] & (np.arange(width)[None, :] > j[:, None])
+                & (ahead > params.goal_tolerance_m) & (ahead <= params.lookahead_m))
+        first_cusp = cusp.argmax(axis=1)
+        aim = cusp.any(axis=1)
+        if aim.any():
+            tx = np.where(aim, vx[r, first_cusp], tx)
+            ty = np.where(aim, vy[r, first_cusp], ty)
+            no_hit = no_hit & ~aim
     seg_global = cols[r, j]
     # closed paths are unrolled: fold the progress back into the first lap
     wrap = s_c >= packed.lap_m

@@ -124,9 +124,10 @@ def test_reverse_following_on_the_simulator(sim):
 @pytest.mark.parametrize("seed", [0, 3])
 def test_a_path_that_folds_back_is_followed_out_and_back(sim, seed):
     """Out along a line and back on the same line: both legs are equally near everywhere, so
-    only the vehicle's heading tells which leg it is on. It must reach the far end (less the
-    look-ahead, as pure pursuit cuts every corner) and come home; before the heading tie-break
-    the progress point jumped between the legs and the vehicle never returned."""
+    only the vehicle's heading tells which leg it is on. It must drive right up to the far end
+    (a cusp: without stop_at_cusps pure pursuit turns about a look-ahead early) and come home;
+    before the heading tie-break the progress point jumped between the legs and the vehicle
+    never returned."""
     fleet = sim(1, seed=seed)
     a, b = np.array([0.4, 0.45]), np.array([1.0, 0.45])
     path = Path(np.vstack([np.linspace(a, b, 13), np.linspace(b, a, 13)[1:]]))
@@ -141,7 +142,7 @@ def test_a_path_that_folds_back_is_followed_out_and_back(sim, seed):
             break
     truth = fleet.true_poses()[1]
     assert pp.done.all(), "the vehicle should have come back to the start"
-    assert far > b[0] - params.lookahead_m - 0.005
+    assert far > b[0] - 0.012
     assert math.hypot(truth.x - a[0], truth.y - a[1]) <= 0.015
 
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from mvp.control.path import Path, circle, figure_eight, line
-from mvp.control.pursuit import PurePursuit, PursuitParams, lookahead_point, pursue_one, pursuit_curvature
+from mvp.control.pursuit import (PurePursuit, PursuitParams, cusp_vertices, lookahead_point, pursue_one,
+                                 pursuit_curvature)
 from mvp.geometry import Pose
 from mvp.vehicle import MICRO_MVP, integrate_ddr, saturate_thrusts, thrusts_to_twist
 
@@ -150,7 +151,7 @@ def test_vectorized_follower_matches_the_one_vehicle_reference():
         v = paths[vid].points_m
         arc = paths[vid].arc_lengths_m
         target, s, _, cross, _ = lookahead_point(v, arc, [poses[vid].x, poses[vid].y], 0.06, 0.0, 0.03, 0.1,
-                                                 heading_rad=poses[vid].theta)
+                                                 heading_rad=poses[vid].theta, cusp_release_m=params.goal_tolerance_m)
         assert np.allclose(pp.last_target_m[row], target, atol=1e-9)
         assert pp.progress_m[row] == pytest.approx(s, abs=1e-9)
         assert cmd.cross_track_m[row] == pytest.approx(cross, abs=1e-9)
@@ -203,3 +204,21 @@ def test_the_progress_point_never_leaves_the_search_window():
     arc = np.array([0.0, 0.3, 0.6])
     _t, s, j, cross, _ = lookahead_point(v, arc, [0.1, 0.0], 0.04, 0.31, 0.03, 0.06, heading_rad=math.pi)
     assert j == 1 and s == pytest.approx(0.37) and cross == pytest.approx(0.13)
+
+
+def test_cusps_are_turns_of_more_than_a_right_angle_across_repeated_waypoints():
+    v = np.array([[0, 0], [1, 0], [1, 0], [0.5, 0.1], [0.4, 0.6], [0.4, 1.0], [0.5, 1.0], [0.4, 1.01]], dtype=float)
+    # 1: nearly back the way it came, through a repeated waypoint (the repeat itself is not one);
+    # 3 and 4: gentle; 5: a right angle exactly (not more); 6: back again
+    assert np.flatnonzero(cusp_vertices(v)).tolist() == [1, 6]
+
+
+def test_the_target_waits_at_a_cusp_until_the_progress_reaches_it():
+    v = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.0]])
+    arc = np.array([0.0, 0.3, 0.6])
+    at_cusp = lookahead_point(v, arc, [0.27, 0.0], 0.04, 0.26, 0.03, 0.06, heading_rad=0.0, cusp_release_m=0.01)
+    assert at_cusp[0].tolist() == [0.3, 0.0] and not at_cusp[4]
+    cut = lookahead_point(v, arc, [0.27, 0.0], 0.04, 0.26, 0.03, 0.06, heading_rad=0.0)
+    assert cut[0][0] == pytest.approx(0.23)  # without: round the cusp, 4 cm behind the vehicle on the way back
+    released = lookahead_point(v, arc, [0.295, 0.0], 0.04, 0.29, 0.03, 0.06, heading_rad=0.0, cusp_release_m=0.01)
+    assert released[0][0] < 0.295  # within 1 cm of it: aim beyond, back along the way it came
