@@ -319,43 +319,37 @@ def _near_pairs(cx, cy, reach, skin, near, anchor, result):
             if dx * dx + dy * dy >= limit:
                 fresh = False
                 break
-    if not fresh:
-        gi, gj = _grid_candidates(cx, cy, reach + skin)
-        count = gi.shape[0]
-        order = np.argsort(gi * n + gj)
-        if count <= cap:
-            for t in range(count):
-                near[L_HEAD + t] = gi[order[t]]
-                near[L_HEAD + cap + t] = gj[order[t]]
-            near[L_COUNT] = count
-            for k in range(n):
-                anchor[2 * k] = cx[k]
-                anchor[2 * k + 1] = cy[k]
-        else:  # no room: use this step's pairs once and ask for more
-            near[L_COUNT] = -1
-            result[R_LIST_NEED] = count
-            ci = np.empty(count, np.int64)
-            cj = np.empty(count, np.int64)
-            m = 0
-            r2 = reach * reach
-            for t in range(count):
-                i = gi[order[t]]
-                j = gj[order[t]]
-                dx = cx[i] - cx[j]
-                dy = cy[i] - cy[j]
-                if dx * dx + dy * dy < r2:
-                    ci[m] = i
-                    cj[m] = j
-                    m += 1
-            return ci[:m], cj[:m]
-    count = near[L_COUNT]
+    if fresh:
+        count = near[L_COUNT]
+        return _within(cx, cy, reach, near[L_HEAD:L_HEAD + count], near[L_HEAD + cap:L_HEAD + cap + count])
+    gi, gj = _grid_candidates(cx, cy, reach + skin)
+    order = np.argsort(gi * n + gj)
+    si = gi[order]
+    sj = gj[order]
+    count = si.shape[0]
+    if count <= cap:
+        near[L_HEAD:L_HEAD + count] = si
+        near[L_HEAD + cap:L_HEAD + cap + count] = sj
+        near[L_COUNT] = count
+        for k in range(n):
+            anchor[2 * k] = cx[k]
+            anchor[2 * k + 1] = cy[k]
+    else:  # no room: use this step's pairs once and ask for more
+        near[L_COUNT] = -1
+        result[R_LIST_NEED] = count
+    return _within(cx, cy, reach, si, sj)
+
+
+def _within(cx, cy, reach, pi, pj):
+    """The pairs ``(pi[t], pj[t])`` whose centres are closer than ``reach``, in their order."""
+    count = pi.shape[0]
     ci = np.empty(count, np.int64)
     cj = np.empty(count, np.int64)
     m = 0
     r2 = reach * reach
     for t in range(count):
-        i = near[L_HEAD + t]
-        j = near[L_HEAD + cap + t]
+        i = pi[t]
+        j = pj[t]
         dx = cx[i] - cx[j]
         dy = cy[i] - cy[j]
         if dx * dx + dy * dy < r2:
@@ -468,6 +462,7 @@ def frame_poses(x, y, th, x0, y0, th0, a, noise, out):
 if HAVE_NUMBA:
     _grid_candidates = numba.njit(cache=True, nogil=True)(_grid_candidates)
     _near_pairs = numba.njit(cache=True, nogil=True)(_near_pairs)
+    _within = numba.njit(cache=True, nogil=True)(_within)
     compiled_step = numba.njit(cache=True, nogil=True)(_step)
     frame_poses = numba.njit(cache=True, nogil=True)(frame_poses)
 else:  # pragma: no cover
