@@ -17,9 +17,9 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .runmode import REAL_FLEET_ENV, SHORT_RUN_ENV
+from .runmode import POSES_ENV, RADIO_ENV, REAL_FLEET_ENV, SHORT_RUN_ENV
 
-__all__ = ["ExecutionFailed", "Executed", "execute_notebook"]
+__all__ = ["ExecutionFailed", "Executed", "execute_notebook", "TwinRun", "execute_on_twin", "SWITCH_CELL_MARK"]
 
 
 class ExecutionFailed(RuntimeError):
@@ -100,3 +100,67 @@ def execute_notebook(path, short_run: bool = True, timeout_s: float = 180.0, ext
             if out.get("output_type") == "error":
                 raised[index] = (out["ename"], out["evalue"])
     return Executed(nb, raised)
+
+
+SWITCH_CELL_MARK = "USE_REAL_FLEET = labs.real_fleet()"
+"""The line that starts every lab's cell switching from the simulator to the real fleet."""
+
+
+@dataclass
+class TwinRun:
+    """The outcome of :func:`execute_on_twin`.
+
+    Attributes
+    ----------
+    result : Executed
+        The executed notebook.
+    switch : int
+        Index of the switch cell (the one with :data:`SWITCH_CELL_MARK`).
+    switch_text : str
+        What the switch cell printed (the rehearsal's report first).
+    vehicles : dict
+        The twin's ground truth at the end: ``{vehicle id (str): {"x": ..., "y": ..., "theta": ..., ...}}``.
+    """
+
+    result: Executed
+    switch: int
+    switch_text: str
+    vehicles: dict
+
+
+def execute_on_twin(path, start, *, workdir=None, short_run: bool = True, timeout_s: float = 240.0) -> TwinRun:
+    """Run a lab with ``MVP_REAL_FLEET=1`` against a hardware twin (pseudo-terminal radio, pose stream).
+
+    Parameters
+    ----------
+    path : path
+        The notebook.
+    start : mapping of int to Pose
+        The twin's vehicles and where they start (ideal motors and camera).
+    workdir : path, optional
+        Copy the notebook here first, so the files it writes land there.
+    short_run, timeout_s
+        As :func:`execute_notebook`.
+
+    Raises
+    ------
+    ExecutionFailed
+        When a cell not tagged ``raises-exception`` raises.
+    """
+    import shutil
+
+    from ..twin.world import HardwareTwin, TwinConfig
+
+    path = Path(path)
+    if workdir is not None:
+        path = Path(shutil.copy(path, Path(workdir) / path.name))
+    twin = HardwareTwin(TwinConfig(n=len(start), ids=list(start), start=dict(start), faults=False, render=False,
+                                   truth_poses="tcp://127.0.0.1:*", control_endpoint="tcp://127.0.0.1:*"))
+    try:
+        result = execute_notebook(path, short_run=short_run, timeout_s=timeout_s, extra_env={
+            REAL_FLEET_ENV: "1", POSES_ENV: twin.pose_endpoint, RADIO_ENV: twin.radio_path})
+        vehicles = twin.state()["vehicles"]
+    finally:
+        twin.close()
+    switch = next(i for i, c in enumerate(result.notebook.cells) if SWITCH_CELL_MARK in c.source)
+    return TwinRun(result, switch, result.output_text(switch), vehicles)

@@ -164,22 +164,14 @@ def test_switch_cell_calibrates_the_twin_fleet(tmp_path):
     for module in ("nbclient", "ipykernel", "ipywidgets", "ipympl", "zmq"):
         require_module(module, "runs a lab against the hardware twin")
     from mvp.geometry import Pose
-    from mvp.labs.execute import execute_notebook
-    from mvp.twin.world import HardwareTwin, TwinConfig
+    from mvp.labs.execute import execute_on_twin
 
     notebook = tmp_path / NOTEBOOK.name          # the kernel runs in the notebook's folder: files land in tmp_path
     shutil.copy(NOTEBOOK, notebook)
     start = {vid: Pose(0.3 + 0.18 * (vid - 1), 0.45, 0.0) for vid in range(1, 5)}
-    twin = HardwareTwin(TwinConfig(n=4, ids=list(start), start=start, faults=False, render=False,
-                                   truth_poses="tcp://127.0.0.1:*", control_endpoint="tcp://127.0.0.1:*"))
-    try:
-        result = execute_notebook(notebook, short_run=True, timeout_s=240, extra_env={
-            "MVP_REAL_FLEET": "1", "MVP_POSES": twin.pose_endpoint, "MVP_RADIO": twin.radio_path})
-        state = twin.state()["vehicles"]
-    finally:
-        twin.close()
+    run = execute_on_twin(notebook, start)
+    result, state, switch = run.result, run.vehicles, run.switch
     assert result.raised == {}, result.raised
-    switch = next(i for i, c in enumerate(result.notebook.cells) if "USE_REAL_FLEET = labs.real_fleet()" in c.source)
     text = result.output_text(switch)
     # the rehearsal must pass; the real run's own report is printed too (its loop-rate figure depends on the
     # machine's load, so it is not asserted here)

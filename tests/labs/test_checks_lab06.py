@@ -215,21 +215,13 @@ def test_switch_cell_brings_the_twin_fleet_onto_the_circle():
     for module in ("nbclient", "ipykernel", "ipywidgets", "ipympl", "zmq"):
         require_module(module, "runs lab 06 against the hardware twin")
     from mvp.geometry import Pose
-    from mvp.labs.execute import execute_notebook
-    from mvp.twin.world import HardwareTwin, TwinConfig
+    from mvp.labs.execute import execute_on_twin
 
     notebook = Path(__file__).resolve().parents[2] / "solutions" / "06-synchronized-following-and-formations.ipynb"
     start = {vid: Pose(0.3 + 0.15 * (vid - 1), 0.45, 0.0) for vid in range(1, 7)}
-    twin = HardwareTwin(TwinConfig(n=6, ids=list(start), start=start, faults=False, render=False,
-                                   truth_poses="tcp://127.0.0.1:*", control_endpoint="tcp://127.0.0.1:*"))
-    try:
-        result = execute_notebook(notebook, short_run=True, timeout_s=240, extra_env={
-            "MVP_REAL_FLEET": "1", "MVP_POSES": twin.pose_endpoint, "MVP_RADIO": twin.radio_path})
-        state = twin.state()["vehicles"]
-    finally:
-        twin.close()
-    assert result.raised == {}
-    switch = next(i for i, c in enumerate(result.notebook.cells) if "USE_REAL_FLEET = labs.real_fleet()" in c.source)
+    run = execute_on_twin(notebook, start)
+    result, state, switch = run.result, run.vehicles, run.switch
+    assert result.raised == {}, result.raised
     text = result.output_text(switch)
     assert text.count("PRE-FLIGHT OK") == 2, text      # the rehearsal, then the real run's own report
     radii = [float(np.hypot(v["x"] - 0.75, v["y"] - 0.45)) for v in state.values()]

@@ -374,25 +374,16 @@ def test_switch_cell_drives_the_twin_fleet_towards_the_opposite_side_and_stops()
         require_module(module, "runs lab 08 against the hardware twin")
     from mvp.arena import Arena
     from mvp.geometry import Pose
-    from mvp.labs.execute import execute_notebook
+    from mvp.labs.execute import execute_on_twin
     from mvp.planning.scenarios import circle_swap
-    from mvp.twin.world import HardwareTwin, TwinConfig
 
     starts, _, headings = circle_swap(8, Arena(), radius_m=0.38)
     start = {k + 1: Pose(float(s[0] - 0.01 * math.cos(h)), float(s[1] - 0.01 * math.sin(h)), float(h))
              for k, (s, h) in enumerate(zip(starts, headings))}
-    twin = HardwareTwin(TwinConfig(n=8, ids=list(start), start=start, faults=False, render=False,
-                                   truth_poses="tcp://127.0.0.1:*", control_endpoint="tcp://127.0.0.1:*"))
     notebook = Path(__file__).resolve().parents[2] / "solutions" / "08-reciprocal-velocity-obstacles.ipynb"
-    try:
-        result = execute_notebook(notebook, timeout_s=240, extra_env={
-            "MVP_REAL_FLEET": "1", "MVP_POSES": twin.pose_endpoint, "MVP_RADIO": twin.radio_path})
-        state = twin.state()["vehicles"]
-    finally:
-        twin.close()
-    assert result.raised == {}
-    cells = result.notebook.cells
-    switch = next(i for i, c in enumerate(cells) if "USE_REAL_FLEET = labs.real_fleet()" in c.source)
+    run = execute_on_twin(notebook, start)
+    result, state, switch = run.result, run.vehicles, run.switch
+    assert result.raised == {}, result.raised
     assert result.output_text(switch).count("PRE-FLIGHT OK") == 2     # the rehearsal, then the real run's report
     centre = np.array(Arena().centre)
     for vid, pose in start.items():

@@ -312,22 +312,14 @@ def test_pose_errors_wrap_the_heading():
 def test_switch_cell_runs_the_students_filter_on_the_twin_fleet(tmp_path):
     for module in ("nbclient", "ipykernel", "ipywidgets", "ipympl", "zmq"):
         require_module(module, "runs a lab against the hardware twin")
-    from mvp.labs.execute import execute_notebook
-    from mvp.twin.world import HardwareTwin, TwinConfig
+    from mvp.labs.execute import execute_on_twin
 
     notebook = tmp_path / NOTEBOOK.name
     shutil.copy(NOTEBOOK, notebook)
     start = {vid: Pose(0.3 + 0.18 * (vid - 1), 0.45, 0.0) for vid in range(1, 5)}
-    twin = HardwareTwin(TwinConfig(n=4, ids=list(start), start=start, faults=False, render=False,
-                                   truth_poses="tcp://127.0.0.1:*", control_endpoint="tcp://127.0.0.1:*"))
-    try:
-        result = execute_notebook(notebook, short_run=True, timeout_s=240, extra_env={
-            "MVP_REAL_FLEET": "1", "MVP_POSES": twin.pose_endpoint, "MVP_RADIO": twin.radio_path})
-        state = twin.state()["vehicles"]
-    finally:
-        twin.close()
+    run = execute_on_twin(notebook, start)
+    result, state, switch = run.result, run.vehicles, run.switch
     assert result.raised == {}, result.raised
-    switch = next(i for i, c in enumerate(result.notebook.cells) if "USE_REAL_FLEET = labs.real_fleet()" in c.source)
     text = result.output_text(switch)
     assert text.startswith("PRE-FLIGHT OK"), text
     line = next(s for s in text.splitlines() if s.startswith("real fleet: mean NIS"))

@@ -21,21 +21,12 @@ def test_lab00_switch_cell_drives_the_twin_fleet():
     for module in ("nbclient", "ipykernel", "ipywidgets", "ipympl", "zmq"):
         require_module(module, "runs a lab against the hardware twin")
     from mvp.geometry import Pose
-    from mvp.labs.execute import execute_notebook
-    from mvp.twin.world import HardwareTwin, TwinConfig
+    from mvp.labs.execute import execute_on_twin
 
     start = {vid: Pose(0.3 + 0.15 * (vid - 1), 0.45, 0.0) for vid in range(1, 7)}
-    twin = HardwareTwin(TwinConfig(n=6, ids=list(start), start=start, faults=False, render=False,
-                                   truth_poses="tcp://127.0.0.1:*", control_endpoint="tcp://127.0.0.1:*"))
-    try:
-        result = execute_notebook(REPO / "solutions" / "00-setup-and-fleet-api.ipynb", timeout_s=240, extra_env={
-            "MVP_REAL_FLEET": "1", "MVP_POSES": twin.pose_endpoint, "MVP_RADIO": twin.radio_path})
-        state = twin.state()["vehicles"]
-    finally:
-        twin.close()
-    assert result.raised == {}
-    cells = result.notebook.cells
-    switch = next(i for i, c in enumerate(cells) if "USE_REAL_FLEET = labs.real_fleet()" in c.source)
+    run = execute_on_twin(REPO / "solutions" / "00-setup-and-fleet-api.ipynb", start)
+    result, state, switch = run.result, run.vehicles, run.switch
+    assert result.raised == {}, result.raised
     text = result.output_text(switch)
     assert text.count("PRE-FLIGHT OK") == 2, text      # the rehearsal, then the real run's own report
     # every vehicle turned on the spot: heading changed, position (almost) not
