@@ -305,3 +305,27 @@ def test_require_written_names_the_first_stub_and_passes_written_functions():
     lab10.require_written(mission_schedule)
     with pytest.raises(ValueError, match="require_written"):
         lab10.require_written(print)
+
+
+# ------------------------------------------------------------------ the switch cell on the hardware twin
+@pytest.mark.timeout(420)
+def test_switch_cell_flies_the_mission_on_the_twin_fleet():
+    """The whole mission on the real-fleet path (pseudo-terminal radio, pose stream, wall clock):
+    the rehearsal passes, the real run's own report passes (no collision, no supervisor
+    intervention), and the twin's true poses end on the dance circle."""
+    from pathlib import Path
+
+    from mvp.labs.execute import execute_on_twin
+    from mvp.testing import require_module
+
+    for module in ("nbclient", "ipykernel", "ipywidgets", "ipympl", "zmq"):
+        require_module(module, "runs lab 10 against the hardware twin")
+    parking = [(0.16, 0.22), (0.16, 0.45), (0.16, 0.68), (0.32, 0.22), (0.32, 0.45), (0.32, 0.68)]
+    start = {vid: mvp.Pose(x, y, 0.0) for vid, (x, y) in enumerate(parking, 1)}
+    notebook = Path(__file__).resolve().parents[2] / "solutions" / "10-capstone.ipynb"
+    run = execute_on_twin(notebook, start, timeout_s=360)
+    assert run.result.raised == {}, run.result.raised
+    assert run.switch_text.count("PRE-FLIGHT OK") == 2, run.switch_text  # the rehearsal, then the real run
+    for vid, v in run.vehicles.items():
+        radius = math.hypot(v["x"] - 0.8, v["y"] - 0.45)
+        assert abs(radius - 0.3) < 0.03, (vid, v, radius)
