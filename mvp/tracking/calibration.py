@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from ..geometry import Pose
-from .markers import BOARD_DICTIONARY, dictionary, tag_corners_body
+from .markers import BOARD_DICTIONARY, dictionary, marker_cells, tag_corners_body
 
 __all__ = [
     "CalibrationError",
@@ -434,7 +434,13 @@ def calibrate_arena_from_markers(
     """
     from .markers import DEFAULT_DICTIONARY
 
-    det = cv2.aruco.ArucoDetector(dictionary(dictionary_name or DEFAULT_DICTIONARY), _subpix_params())
+    from .detect import refine_corners
+
+    name = dictionary_name or DEFAULT_DICTIONARY
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE  # refined below, each in a window scaled to its cells
+    det = cv2.aruco.ArucoDetector(dictionary(name), params)
+    cells = marker_cells(name)
     sums: dict[int, list[np.ndarray]] = {}
     for image in images:
         grey = _grey(np.asarray(image))
@@ -442,9 +448,12 @@ def calibrate_arena_from_markers(
         if intrinsics_size != intrinsics.image_size:
             raise CalibrationError(f"images are {intrinsics_size}, the intrinsics were made at {intrinsics.image_size}")
         corners, ids, _ = det.detectMarkers(grey)
-        for c, i in zip(corners, [] if ids is None else ids.ravel()):
+        if ids is None:
+            continue
+        refined = refine_corners(grey, np.stack([c.reshape(4, 2) for c in corners]), cells)
+        for c, i in zip(refined, ids.ravel()):
             if int(i) in known:
-                sums.setdefault(int(i), []).append(c.reshape(4, 2))
+                sums.setdefault(int(i), []).append(c)
     if len(sums) < 2:
         raise CalibrationError(f"saw {len(sums)} of the known markers {sorted(known)}; need at least 2 in view")
     body = tag_corners_body(tag_size_m)
@@ -497,12 +506,3 @@ def calibrate_arena_from_board(
     rvec, tvec = _solve_plane(obj_a, img_a, intrinsics)
     cal = Calibration(intrinsics, rvec, tvec, tag_height_m)
     return Calibration(intrinsics, rvec, tvec, tag_height_m, _plane_rms(cal, obj_a, img_a), cal.created)
-
-
-def _subpix_params() -> cv2.aruco.DetectorParameters:
-    p = cv2.aruco.DetectorParameters()
-    p.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-    p.cornerRefinementWinSize = 4
-    p.cornerRefinementMinAccuracy = 0.01
-    p.cornerRefinementMaxIterations = 40
-    return p

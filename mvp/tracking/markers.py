@@ -28,6 +28,8 @@ __all__ = [
     "search_parameters",
     "roi_parameters",
     "default_parameters",
+    "marker_cells",
+    "refinement_window_px",
     "tag_corners_body",
 ]
 
@@ -50,17 +52,58 @@ def dictionary_size(name: str = DEFAULT_DICTIONARY) -> int:
     return int(dictionary(name).bytesList.shape[0])
 
 
+def marker_cells(name: str = DEFAULT_DICTIONARY) -> int:
+    """Cells along a marker's side, its black border included (6 for a 4x4 marker, 8 for AprilTag 36h11)."""
+    return int(dictionary(name).markerSize) + 2
+
+
+def refinement_window_px(side_px, cells: int, window_cells: float = 0.5, max_px: int = 10) -> np.ndarray:
+    """Half size of the corner refinement window for markers of side ``side_px`` pixels: about half a cell.
+
+    :func:`cv2.cornerSubPix` moves a corner to where the image gradients in its window
+    point at it. The marker's next edges lie one cell from its outer corner (the inner edge
+    of the black border, the outer edge of the white quiet zone); once the window reaches
+    them they pull the corner in and the tag measures small, or the corner jumps. A fixed
+    4 px window suits the 6.6 px cells of a 3.5 cm tag 1 m under a 1920 x 1080 camera but
+    crosses the 4.4 px cells at 1280 x 720 (tags measured 4 % small there, and most were
+    rejected). Half a cell, rounded, stays clear of the next edge at every size: on
+    synthetic frames from 540p to 1440p it was as accurate as the best fixed window of each
+    size, while a window of a cell less 2 px (larger at 1080p) failed on small cells.
+
+    Parameters
+    ----------
+    side_px : float or array_like
+        Side length of the marker, pixels (e.g. the mean edge of its detected corners).
+    cells : int
+        Cells along the marker's side, border included (:func:`marker_cells`).
+    window_cells : float
+        Half window in cells, in (0, 1).
+    max_px : int
+        Largest half window, pixels.
+
+    Returns
+    -------
+    numpy.ndarray of int
+        Half window sizes, pixels, each in ``[1, max_px]``.
+
+    Example
+    -------
+    >>> refinement_window_px([26.4, 39.5], cells=6).tolist()
+    [2, 3]
+    """
+    if not (isinstance(cells, (int, np.integer)) and cells >= 3):
+        raise ValueError(f"cells must be an int >= 3; got {cells!r}")
+    if not (isinstance(window_cells, (int, float)) and 0 < window_cells < 1):
+        raise ValueError(f"window_cells must be in (0, 1) cells; got {window_cells!r}")
+    if not (isinstance(max_px, (int, np.integer)) and max_px >= 1):
+        raise ValueError(f"max_px must be an int >= 1 pixels; got {max_px!r}")
+    cell = np.nan_to_num(np.asarray(side_px, float), nan=0.0, posinf=0.0, neginf=0.0) / cells
+    return np.clip(np.floor(cell * window_cells + 0.5), 1, max_px).astype(int)
+
+
 def default_parameters() -> cv2.aruco.DetectorParameters:
     """OpenCV's default detector parameters (the benchmark baseline)."""
     return cv2.aruco.DetectorParameters()
-
-
-def _subpix(p: cv2.aruco.DetectorParameters) -> cv2.aruco.DetectorParameters:
-    p.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-    p.cornerRefinementWinSize = 4
-    p.cornerRefinementMaxIterations = 40
-    p.cornerRefinementMinAccuracy = 0.01
-    return p
 
 
 def search_parameters() -> cv2.aruco.DetectorParameters:
@@ -84,8 +127,9 @@ def search_parameters() -> cv2.aruco.DetectorParameters:
 def roi_parameters() -> cv2.aruco.DetectorParameters:
     """Parameters for a small full-resolution window around one predicted tag.
 
-    One threshold window, the marker may fill most of the window, sub-pixel corner
-    refinement. ``minMarkerDistanceRate`` is lowered from 0.125: the default groups
+    One threshold window, the marker may fill most of the window, no corner refinement
+    (the detector refines every marker's corners afterwards in one batch, each in a window
+    scaled to its cells: :func:`refinement_window_px`). ``minMarkerDistanceRate`` is lowered from 0.125: the default groups
     the marker with the edge of its own white quiet zone (one cell away) once the
     window crops the dark shell around it, and then loses the marker. The bit
     checks are looser than the defaults (a glare spot washes out the black border):
@@ -101,7 +145,8 @@ def roi_parameters() -> cv2.aruco.DetectorParameters:
     p.minDistanceToBorder = 1
     p.maxErroneousBitsInBorderRate = 0.5
     p.errorCorrectionRate = 1.0
-    return _subpix(p)
+    p.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+    return p
 
 
 def tag_corners_body(tag_size_m: float) -> np.ndarray:

@@ -79,6 +79,10 @@ RECORD = np.dtype(
 )
 SEEN, HAS_POSE = 1, 2
 _SLICE_MS = 50  # longest a waiting client holds the socket before letting another thread in
+_HEADER_SIZE = HEADER.size
+_RECORD_SIZE = RECORD.itemsize
+_unpack_header = HEADER.unpack_from
+_pack_header = HEADER.pack
 
 
 class SchemaError(ValueError):
@@ -118,18 +122,43 @@ class PoseSnapshot:
         When the message arrived, ``time.monotonic()`` on this machine.
     records : numpy.ndarray
         The raw :data:`RECORD` rows.
+
+    A snapshot the client hands out holds the message bytes and parses them on first use of a
+    field: waiting for the next frame costs the caller only the receive and a header check.
     """
 
     def __init__(self, header: dict | None, records: np.ndarray | None, received_s: float, taken_s: float, ids: frozenset | None) -> None:
         self.frame_time_s = math.nan if header is None else float(header["frame_time_s"])
         self.frame = -1 if header is None else int(header["frame"])
         self.received_s = received_s
-        rec = _EMPTY if records is None else records
-        if ids is not None and len(rec):
-            rec = rec[np.isin(rec["vehicle"], np.fromiter(ids, int, len(ids)))]
-        self.records = rec
         self._since = 0.0 if header is None else max(0.0, taken_s - received_s)
         self._ids = ids
+        self._message = None
+        self.__dict__["records"] = self._select(_EMPTY if records is None else records)
+
+    @classmethod
+    def _of_message(cls, head: tuple, message: bytes, received_s: float, taken_s: float, ids: frozenset | None) -> "PoseSnapshot":
+        """A snapshot of a checked message (``head`` = its unpacked :data:`HEADER`); records parsed on first use."""
+        snap = cls.__new__(cls)
+        snap.frame_time_s = head[5]
+        snap.frame = head[4]
+        snap.received_s = received_s
+        snap._since = max(0.0, taken_s - received_s)
+        snap._ids = ids
+        snap._message = (head[7], message)
+        return snap
+
+    def _select(self, rec: np.ndarray) -> np.ndarray:
+        ids = self._ids
+        if ids is not None and len(rec):
+            rec = rec[np.isin(rec["vehicle"], np.fromiter(ids, int, len(ids)))]
+        return rec
+
+    @functools.cached_property
+    def records(self) -> np.ndarray:
+        """The raw :data:`RECORD` rows (read-only) of the vehicles reported."""
+        n, message = self._message
+        return self._select(np.frombuffer(message, RECORD, count=n, offset=HEADER.size))
 
     @functools.cached_property
     def poses(self) -> dict[int, Pose]:
@@ -266,13 +295,17 @@ class PosePublisher:
                 self._ctx.term()
             raise OSError(f"cannot bind the pose stream on {endpoint}: {exc} (is another tracker running?)") from exc
         self.endpoint = self._sock.getsockopt_string(zmq.LAST_ENDPOINT) or endpoint
-        self.session = int.from_bytes(os.urandom(8), "little")
+        self.session = int.from_bytes(os.urandom(8), "little")  # fits the header's unsigned 64 bits
         self.frames_sent = 0
         self._lock = threading.Lock()
 
     def send_records(self, frame_number: int, frame_time_s: float, records: np.ndarray) -> bytes:
-        """Send a message built from raw records; returns the bytes sent."""
-        msg = encode(frame_number, frame_time_s, records, self.session)
+        """Send a message built from raw records (a :data:`RECORD` array); returns the bytes sent."""
+        rec = records
+        if not (isinstance(rec, np.ndarray) and rec.dtype == RECORD and rec.flags.c_contiguous):
+            rec = np.ascontiguousarray(records, dtype=RECORD)
+        head = _pack_header(MAGIC, SCHEMA_VERSION, 0, self.session, int(frame_number), float(frame_time_s), time.time(), len(rec))
+        msg = head + rec.tobytes()
         with self._lock:
             self._sock.send(msg)  # copying a few kB is cheaper than zero-copy bookkeeping
             self.frames_sent += 1
@@ -305,10 +338,11 @@ class PosePublisher:
 class PoseClient:
     """Reads the newest poses from a pose stream; safe to share between threads.
 
-    No background thread: each call drains the socket (non-blocking) itself, so a
-    read costs microseconds and adds no hand-over latency. One thread at a time
-    reads the socket; a thread that finds another one waiting on it returns the
-    snapshot that waiter keeps current.
+    No background thread: each call takes what the socket holds itself, so a
+    read adds no hand-over between threads (a background receiver would add a
+    thread switch, and a wait for the GIL, to every frame). One thread at a
+    time reads the socket; a thread that finds another one waiting on it waits
+    for the frame that thread receives.
 
     Parameters
     ----------
@@ -318,6 +352,17 @@ class PoseClient:
         Report only these vehicles (default: all the publisher sends).
     reconnect_s : float
         ZeroMQ reconnect interval after the publisher goes away, seconds.
+    context : zmq.Context or None
+        Shared context (a new one by default).
+
+    Notes
+    -----
+    Latency: :meth:`wait_next` blocks inside ZeroMQ's receive with the GIL released,
+    so it wakes as soon as the message is in (as a bare ``recv`` does), then only checks
+    the message's header; the records are parsed when a field of the snapshot is first
+    read. In a program whose other Python threads keep the CPU busy, a woken waiter may
+    wait for the GIL up to ``sys.getswitchinterval()`` (5 ms by default); such a program
+    can lower it (e.g. ``sys.setswitchinterval(0.0005)``) at some cost in throughput.
 
     Example
     -------
@@ -331,7 +376,7 @@ class PoseClient:
 
         if not isinstance(endpoint, str) or "://" not in endpoint:
             raise ValueError(f"endpoint must be a ZeroMQ address like 'tcp://127.0.0.1:5556'; got {endpoint!r}")
-        if not (0 < reconnect_s <= 10):
+        if not (isinstance(reconnect_s, (int, float)) and 0 < reconnect_s <= 10):
             raise ValueError(f"reconnect_s must be in (0, 10] seconds; got {reconnect_s!r}")
         self._zmq = zmq
         self.endpoint = endpoint
@@ -346,70 +391,79 @@ class PoseClient:
         s.setsockopt(zmq.HEARTBEAT_IVL, 1000)
         s.setsockopt(zmq.HEARTBEAT_TIMEOUT, 3000)
         s.setsockopt(zmq.SUBSCRIBE, b"")
+        s.setsockopt(zmq.RCVTIMEO, _SLICE_MS)
         s.connect(endpoint)
         self._sock = s
+        self._recv = s.recv
+        self._poll = s.poll
         self._NOBLOCK = int(zmq.NOBLOCK)
-        s.setsockopt(zmq.RCVTIMEO, _SLICE_MS)
+        self._Again = zmq.Again
         self._sock_lock = threading.Lock()
-        self._state_lock = threading.Lock()
-        self._header: dict | None = None
-        self._records: np.ndarray | None = None
-        self._received_s = math.nan
-        self._count = 0  # messages taken, this client's own counter
+        # the newest message as one tuple (unpacked header, bytes, monotonic arrival time), replaced
+        # whole under the socket lock: a reader takes it with one attribute read, no lock needed
+        self._latest: tuple | None = None
+        self._count = 0  # messages taken (written under the socket lock)
         self._session: int | None = None
         self.restarts = 0
         self._error: SchemaError | None = None
         self._closed = False
 
-    # -- receiving ----------------------------------------------------------
-    def _drain(self, block: bool = False) -> None:
-        """Take the queued message, if any (call with the socket lock held).
-
-        With CONFLATE the socket holds at most one message, the newest, so one read drains it.
-        ``block`` waits for one up to ``_SLICE_MS`` (the socket's receive timeout): a blocking
-        receive wakes with no Python in the way, so the stream adds little to ZeroMQ's latency.
-        """
-        try:
-            last = self._sock.recv(0 if block else self._NOBLOCK)
-        except self._zmq.Again:
+    # -- receiving (with the socket lock held) ------------------------------------
+    def _take(self, message: bytes, now: float) -> None:
+        """Check a received message's header and make it the newest (cheap: no record parsing)."""
+        if len(message) < _HEADER_SIZE or message[:4] != MAGIC:
+            self._error = SchemaError(
+                f"not a microMVP pose message (starts with {bytes(message[:12])!r}); is another program publishing on this port?"
+            )
             return
-        now = time.monotonic()
-        try:
-            header, rec = decode(last)
-        except SchemaError as exc:
-            with self._state_lock:
+        head = _unpack_header(message)
+        if head[1] != SCHEMA_VERSION or len(message) != _HEADER_SIZE + head[7] * _RECORD_SIZE:
+            try:
+                decode(message)  # raises the SchemaError that says what is wrong
+            except SchemaError as exc:
                 self._error = exc
             return
-        with self._state_lock:
-            if self._session is not None and header["session"] != self._session:
+        if head[3] != self._session:
+            if self._session is not None:
                 self.restarts += 1
-            self._session = header["session"]
-            self._header, self._records, self._received_s = header, rec, now
-            self._count += 1
-            self._error = None
+            self._session = head[3]
+        self._latest = (head, message, now)
+        self._count += 1
+        self._error = None
+
+    def _drain(self) -> None:
+        """Take the queued message, if any, without waiting (with CONFLATE there is at most one, the newest)."""
+        try:
+            message = self._recv(self._NOBLOCK)
+        except self._Again:
+            return
+        self._take(message, time.monotonic())
 
     def _raise_error(self) -> None:
-        with self._state_lock:
-            err, self._error = self._error, None
+        err = self._error
         if err is not None:
+            self._error = None
             raise SchemaError(f"{self.endpoint}: {err}")
 
     def _snapshot(self, ids: Iterable[int] | None) -> PoseSnapshot:
-        with self._state_lock:
-            header, rec, received = self._header, self._records, self._received_s
+        latest = self._latest
         want = self._ids if ids is None else frozenset(int(i) for i in ids)
-        return PoseSnapshot(header, rec, received, time.monotonic(), want)
+        if latest is None:
+            return PoseSnapshot(None, None, math.nan, time.monotonic(), want)
+        return PoseSnapshot._of_message(latest[0], latest[1], latest[2], time.monotonic(), want)
 
     # -- public ---------------------------------------------------------------
     def latest(self, ids: Iterable[int] | None = None) -> PoseSnapshot:
         """The newest frame's poses (all vehicles, the client's ``ids``, or these ``ids``), without waiting."""
-        self._check_open()
+        if self._closed:
+            raise RuntimeError("this PoseClient is closed")
         if self._sock_lock.acquire(blocking=False):
             try:
                 self._drain()
             finally:
                 self._sock_lock.release()
-        self._raise_error()
+        if self._error is not None:
+            self._raise_error()
         return self._snapshot(ids)
 
     def wait_next(self, timeout_s: float = 1.0, ids: Iterable[int] | None = None) -> PoseSnapshot:
@@ -422,37 +476,40 @@ class PoseClient:
         SchemaError
             The publisher sends messages this client cannot read.
         """
-        self._check_open()
+        if self._closed:
+            raise RuntimeError("this PoseClient is closed")
         if not (isinstance(timeout_s, (int, float)) and 0 <= timeout_s < 1e6):
             raise ValueError(f"timeout_s must be a number of seconds in [0, 1e6); got {timeout_s!r}")
+        start = self._count
         deadline = time.monotonic() + timeout_s
-        with self._state_lock:
-            start = self._count
+        lock = self._sock_lock
         while True:
             remaining = deadline - time.monotonic()
-            if not self._sock_lock.acquire(timeout=max(0.0, remaining)):
+            if not lock.acquire(True, remaining if remaining > 0 else 0):
                 break
             try:
-                fresh = self._count > start
-                if not fresh:
-                    remaining = deadline - time.monotonic()
-                    if remaining * 1000 >= _SLICE_MS:
-                        self._drain(block=True)  # waits up to _SLICE_MS for a message
-                    elif remaining > 0 and self._sock.poll(remaining * 1000):
+                if self._count == start:
+                    remaining = deadline - time.monotonic()  # the lock may have been held by another waiter
+                    if remaining >= _SLICE_MS / 1000:
+                        try:
+                            # blocks in ZeroMQ, GIL released, up to the socket's RCVTIMEO (_SLICE_MS), so a
+                            # thread calling latest() meanwhile is never held longer than that
+                            message = self._recv(0)
+                        except self._Again:
+                            pass
+                        else:
+                            self._take(message, time.monotonic())
+                    elif remaining > 0 and self._poll(remaining * 1000):
                         self._drain()
-                    fresh = self._count > start
             finally:
-                self._sock_lock.release()
-            self._raise_error()
-            if fresh:
+                lock.release()
+            if self._error is not None:
+                self._raise_error()
+            if self._count != start:
                 return self._snapshot(ids)
             if time.monotonic() >= deadline:
                 break
         raise TimeoutError(f"no pose frame from {self.endpoint} within {timeout_s} s (is `mvp track` running?)")
-
-    def _check_open(self) -> None:
-        if self._closed:
-            raise RuntimeError("this PoseClient is closed")
 
     def close(self) -> None:
         """Close the socket (and the context it created)."""

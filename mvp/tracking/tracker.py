@@ -4,9 +4,11 @@ For each frame the :class:`Tracker`
 
 1. predicts where every tracked vehicle's tag is (filter prediction, projected
    through the calibration) and looks for it only in a small window there;
-2. searches the whole frame (at half resolution) every ``search_every`` frames,
-   or every ``lost_search_every`` frames while a configured vehicle is missing,
-   to find new and lost tags;
+2. searches the whole frame (at half resolution; at full resolution when the
+   tags are so small that half resolution would lose some) every ``search_every``
+   frames, or every ``lost_search_every`` frames while a configured vehicle is
+   missing, to find new and lost tags (only those tags: with every configured
+   vehicle found in its window, the search is skipped);
 3. turns each tag's four corners into arena metres on the tag plane and fits a
    square of the known size (:func:`tag_pose`): centre = axle midpoint, the
    marker's top edge = vehicle front; a fit whose size or shape is off
@@ -41,7 +43,7 @@ from .filter import Estimate, FilterBank, FilterConfig, trusted_pose
 from .markers import dictionary_size, tag_corners_body
 from .stream import HAS_POSE, RECORD, SEEN
 
-__all__ = ["TrackerConfig", "TagMeasurement", "TrackFrame", "Tracker", "tag_pose", "tag_poses"]
+__all__ = ["TrackerConfig", "TagMeasurement", "TrackFrame", "Tracker", "tag_pose", "tag_poses", "smallest_tag_side_px"]
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,8 @@ class TrackerConfig:
     Parameters
     ----------
     search_every : int
-        Frames between whole-frame searches while every configured vehicle is tracked.
+        Frames between whole-frame searches while every vehicle seen so far is tracked (skipped when
+        the windows found every configured vehicle: the search could add nothing).
     lost_search_every : int
         Frames between whole-frame searches while a configured vehicle is missing.
     max_size_error : float
@@ -121,7 +124,8 @@ class TrackFrame:
     rejected : dict of int to str
         Tags found but rejected, with the reason.
     searched : bool
-        Whether this frame ran the whole-frame search.
+        Whether this frame ran the whole-frame search (at half resolution, or full resolution when
+        the tags are small: :attr:`Tracker.search_scale`).
     process_s : float
         Wall time the frame took, seconds.
     records : numpy.ndarray or None
@@ -187,6 +191,27 @@ def tag_poses(corners_m: np.ndarray, tag_size_m: float) -> tuple[np.ndarray, np.
     return np.c_[centre, wrap_angle(theta) if theta.size else theta], scale - 1.0, residual
 
 
+def smallest_tag_side_px(calibration: Calibration, tag_size_m: float, samples: tuple[int, int] = (9, 7)) -> float:
+    """Side length, pixels, of the smallest a tag of ``tag_size_m`` looks anywhere in the image.
+
+    Tags are placed on the tag plane under a grid of ``samples`` (columns, rows) image points
+    (inset 3 % from the border) and projected back; lens distortion and the longer view to the
+    corners make the image edges the smallest. The tracker scales its whole-frame search to it.
+    """
+    if not (tag_size_m > 0):
+        raise ValueError(f"tag_size_m must be > 0 metres; got {tag_size_m!r}")
+    w, h = calibration.image_size
+    u, v = np.meshgrid(np.linspace(0.03 * w, 0.97 * w, samples[0]), np.linspace(0.03 * h, 0.97 * h, samples[1]))
+    centres = calibration.pixels_to_plane(np.c_[u.ravel(), v.ravel()])
+    body = tag_corners_body(tag_size_m)
+    px = calibration.plane_to_pixels((centres[:, None, :] + body).reshape(-1, 2)).reshape(-1, 4, 2)
+    side = np.linalg.norm(px - np.roll(px, 1, axis=1), axis=2).mean(axis=1)
+    side = side[np.isfinite(side)]
+    if not side.size:
+        raise ValueError("the calibration maps no image point onto the tag plane")
+    return float(side.min())
+
+
 def _record_rows(fb: FilterBank, vids: list[int], tags: list[int], time_s: float, accepted: set[int]) -> np.ndarray:
     """Pose-stream records of vehicles ``vids``, straight from the filter arrays."""
     rec = np.zeros(len(vids), RECORD)
@@ -222,6 +247,14 @@ class Tracker:
         Tag size (and the vehicle model for the filter).
     config : TrackerConfig
         Scheduling, acceptance and filter settings.
+
+    Attributes
+    ----------
+    smallest_tag_px : float
+        Side, pixels, of the smallest a tag looks in this camera's view (:func:`smallest_tag_side_px`).
+    search_scale : float
+        Resolution of the whole-frame search: the detector's ``search_scale``, or 1 when that would
+        leave the smallest tag's cells under ``min_search_cell_px`` (a 720p camera).
 
     A tracker holds per-vehicle state: feed it the frames of one camera in order, from one thread.
     """
@@ -264,6 +297,8 @@ class Tracker:
         self._since_search = 10**9
         self._body = tag_corners_body(spec.tag_size_m)
         self._image_checked = False
+        self.smallest_tag_px = smallest_tag_side_px(calibration, spec.tag_size_m)
+        self.search_scale = self.detector.search_scale_for(self.smallest_tag_px)
 
     def _records(self, time_s: float, accepted: set[int]) -> np.ndarray:
         vids = sorted(self._known)
@@ -333,10 +368,12 @@ class Tracker:
         self._since_search += 1
         if self._since_search >= every or self._frames == 0:
             self._since_search = 0
-            out.searched = True
-            for tag, c in self.detector.search(image).items():
-                if tag in self._tag_to_vid and tag not in found:
-                    found[tag] = c
+            # only tags the windows did not find: when every configured vehicle was found there is
+            # nothing the search could add, and it is skipped
+            wanted = {tag for tag in self._tag_to_vid if tag not in found}
+            if wanted:
+                out.searched = True
+                found.update(self.detector.search(image, self.search_scale, wanted))
         # 3. metric poses
         self._measure(found, out)
         meas = {}

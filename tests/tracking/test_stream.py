@@ -225,3 +225,58 @@ def test_bad_arguments():
     with PoseClient("tcp://127.0.0.1:1") as c:
         with pytest.raises(ValueError, match="timeout_s"):
             c.wait_next(-1)
+
+
+def test_client_rejects_wrong_version_and_truncated_messages_on_the_wire():
+    """The client's own header check (it parses records only when read) names the fault like decode() does."""
+    ctx = zmq.Context()
+    raw = ctx.socket(zmq.PUB)
+    raw.setsockopt(zmq.LINGER, 0)
+    raw.bind(ANY)
+    endpoint = raw.getsockopt_string(zmq.LAST_ENDPOINT)
+    v2 = bytearray(encode(1, 0.0, _records(2)))
+    v2[4] = 2
+    try:
+        for bad, match in ((bytes(v2), "version 2"), (encode(1, 0.0, _records(2))[:-5], "holds"), (b"MVP", "not a microMVP")):
+            with PoseClient(endpoint) as client:
+                deadline = time.monotonic() + 5
+                with pytest.raises(SchemaError, match=match):
+                    while time.monotonic() < deadline:
+                        raw.send(bad)
+                        try:
+                            client.wait_next(timeout_s=0.05)
+                        except TimeoutError:
+                            pass
+                assert client.latest().frame == -1  # nothing bad was kept
+    finally:
+        raw.close()
+        ctx.term()
+
+
+def test_snapshot_fields_match_the_records_sent(pair):
+    """Records parsed on first use equal the array sent, also for a per-call subset and a non-contiguous input."""
+    pub, client = pair
+    rec = _records(6, frame=3)
+    rec["v"] = np.arange(6) * 0.1
+    rec["cov"] = np.arange(6)[:, None] * 1e-6 + np.arange(6)[None, :] * 1e-7
+    strided = np.zeros(12, RECORD)[::2]
+    strided[:] = rec
+    assert not strided.flags.c_contiguous
+    deadline = time.monotonic() + 5
+    snap = None
+    while time.monotonic() < deadline:
+        sent = pub.send_records(9, 123.25, strided)
+        try:
+            snap = client.wait_next(0.05, ids=[1, 4])
+            break
+        except TimeoutError:
+            pass
+    assert snap is not None and snap.frame == 9 and snap.frame_time_s == 123.25
+    header, back = decode(sent)
+    assert np.array_equal(back, rec) and header["session"] == pub.session
+    assert np.array_equal(snap.records, rec[[1, 4]])
+    assert set(snap.poses) == {1, 4} and snap.poses[4].x == pytest.approx(0.04 + 3e-4)
+    assert snap.velocities[4][0] == pytest.approx(0.4)
+    assert snap.covariances[1][2, 1] == pytest.approx(rec["cov"][1][4])  # yt
+    full = client.latest()
+    assert full.frame == 9 and np.array_equal(full.records, rec)
