@@ -13,13 +13,13 @@ each, on the fleet clock.
 from __future__ import annotations
 
 import math
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from ..control.trajectory import Trajectory
 
-__all__ = ["cusp_times", "split_at_cusps", "follow_trajectories"]
+__all__ = ["cusp_times", "split_at_cusps", "LegFollower", "follow_trajectories"]
 
 
 def cusp_times(traj: Trajectory, min_turn_rad: float = 2.5) -> list[float]:
@@ -54,13 +54,21 @@ def _tail(traj: Trajectory, t0: float, t1: float | None) -> Trajectory:
     return Trajectory(np.asarray(ts), np.asarray(ps))
 
 
-def split_at_cusps(trajectories: Mapping[int, Trajectory]) -> list[dict[int, Trajectory]]:
+def split_at_cusps(trajectories: Mapping[int, Trajectory], cuts_s: Sequence[float] = ()) -> list[dict[int, Trajectory]]:
     """Cut the trajectories at every cusp of any of them; each leg is cusp-free for every vehicle.
 
+    Parameters
+    ----------
+    trajectories : Mapping[int, Trajectory]
+        ``{vehicle_id: trajectory}`` on the fleet clock.
+    cuts_s : sequence of float
+        More instants to cut at (fleet clock, seconds), e.g. the boundaries of a mission's
+        phases; those outside the trajectories' span are ignored.
+
     Returns a list of ``{vehicle_id: Trajectory}``, in time order; consecutive legs
-    meet at the cut instants.
+    meet at the cut instants (:func:`cut_times`).
     """
-    cuts = sorted({t for tr in trajectories.values() for t in cusp_times(tr)})
+    cuts = cut_times(trajectories, cuts_s)
     if not cuts:
         return [dict(trajectories)]
     start = min(tr.start_time_s for tr in trajectories.values())
@@ -69,6 +77,70 @@ def split_at_cusps(trajectories: Mapping[int, Trajectory]) -> list[dict[int, Tra
     for a, b in zip(bounds[:-1], bounds[1:]):
         legs.append({vid: _tail(tr, a, b) for vid, tr in trajectories.items()})
     return legs
+
+
+def cut_times(trajectories: Mapping[int, Trajectory], cuts_s: Sequence[float] = ()) -> list[float]:
+    """Where :func:`split_at_cusps` cuts: every cusp of any trajectory and ``cuts_s``, strictly inside
+    the trajectories' span, sorted, without repeats (seconds)."""
+    for t in cuts_s:
+        if isinstance(t, bool) or not (isinstance(t, (int, float, np.floating)) and math.isfinite(t)):
+            raise ValueError(f"cuts_s must hold finite times in seconds; got {t!r}")
+    start = min(tr.start_time_s for tr in trajectories.values())
+    end = max(tr.end_time_s for tr in trajectories.values())
+    cusps = {t for tr in trajectories.values() for t in cusp_times(tr)}
+    cuts = sorted(t for t in cusps | {float(t) for t in cuts_s} if start + 1e-6 < t < end - 1e-6)
+    return [t for k, t in enumerate(cuts) if k == 0 or t - cuts[k - 1] > 1e-6]
+
+
+class LegFollower:
+    """Follow trajectories one tick at a time, a fresh follower for each leg (for ``LiveRunner`` or any loop).
+
+    The trajectories are cut into legs (:func:`split_at_cusps`, at every cusp and at ``cuts_s``)
+    and each leg gets its own controller, switched at the cut instants on the fleet clock, as
+    :func:`follow_trajectories` does in its blocking loop. Cutting at a mission's phase
+    boundaries makes the end of a phase the end of a path, so a vehicle that arrives off its
+    point keeps closing in on it until the next phase starts.
+
+    Parameters
+    ----------
+    trajectories : Mapping[int, Trajectory]
+        ``{vehicle_id: trajectory}`` on the fleet clock, seconds.
+    follower : callable
+        ``follower(leg) -> controller`` for one leg ``{vehicle_id: Trajectory}``, e.g.
+        ``lambda leg: SyncFollower(leg, spec=fleet.spec)``; a controller maps
+        ``(poses, time_s)`` to commands.
+    cuts_s : sequence of float
+        More instants to start a new leg at (fleet clock, seconds).
+
+    Attributes
+    ----------
+    legs : list of dict
+    cuts : list of float
+        The instants at which leg ``k + 1`` takes over from leg ``k``.
+    leg : int
+        The leg being followed.
+    last : object
+        The commands of the latest tick.
+    """
+
+    def __init__(self, trajectories: Mapping[int, Trajectory], follower: Callable, cuts_s: Sequence[float] = ()) -> None:
+        if not isinstance(trajectories, Mapping) or not trajectories:
+            raise ValueError("trajectories must be a non-empty mapping {vehicle_id: Trajectory}")
+        self.end_time_s = max(tr.end_time_s for tr in trajectories.values())
+        self.cuts = cut_times(trajectories, cuts_s)
+        self.legs = split_at_cusps(trajectories, cuts_s)
+        self._make = follower
+        self.leg = 0
+        self.follower = follower(self.legs[0])
+        self.last = None
+
+    def __call__(self, poses, time_s: float):
+        """The commands at fleet time ``time_s`` (seconds) from the current leg's controller."""
+        while self.leg < len(self.cuts) and time_s >= self.cuts[self.leg]:
+            self.leg += 1
+            self.follower = self._make(self.legs[self.leg])
+        self.last = self.follower(poses, time_s)
+        return self.last
 
 
 def follow_trajectories(fleet, trajectories: Mapping[int, Trajectory], hz: float = 30.0, extra_s: float = 3.0,

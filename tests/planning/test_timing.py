@@ -6,7 +6,7 @@ import pytest
 
 from mvp.control.trajectory import Trajectory
 from mvp.planning import HexGrid, MilpOptions, Problem, TimingParams, plan_optimal, plan_trajectories, separation
-from mvp.planning.execute import cusp_times, split_at_cusps
+from mvp.planning.execute import LegFollower, cusp_times, split_at_cusps
 from mvp.planning.scenarios import random_problem, swap_across
 from mvp.vehicle import MICRO_MVP
 
@@ -85,6 +85,29 @@ def test_cusps_are_found_and_split():
             ts = np.linspace(leg[vid].start_time_s, leg[vid].end_time_s, 7)
             np.testing.assert_allclose(leg[vid].position_at(ts), whole.position_at(ts), atol=1e-12)
         assert cusp_times(legs[0][vid]) == [] and cusp_times(legs[1][vid]) == []
+
+
+def test_leg_follower_switches_legs_at_the_cusp_and_the_extra_cuts():
+    pts = np.array([[0, 0], [1, 0], [1, 0], [0, 0], [0, 1]], float)
+    trajs = {1: Trajectory(np.arange(5.0), pts), 2: Trajectory(np.array([0.0, 4.0]), np.array([[5.0, 5.0], [6.0, 5.0]]))}
+    made = []
+
+    def follower(leg):  # a stand-in controller: says which leg it follows and where vehicle 1 should be
+        made.append(leg)
+        k = len(made) - 1
+        return lambda poses, t: (k, tuple(leg[1].position_at(t)))
+
+    driver = LegFollower(trajs, follower, cuts_s=[3.5, 3.5 + 1e-9, 9.0])  # a repeat, and one past the end
+    assert driver.cuts == [1.0, 3.5]
+    assert len(driver.legs) == len(split_at_cusps(trajs, [3.5])) == 3
+    seen = [driver({}, t) for t in (0.0, 0.5, 1.0, 2.0, 3.5, 4.0)]
+    assert [leg for leg, _ in seen] == [0, 0, 1, 1, 2, 2]
+    for (leg, where), t in zip(seen, (0.0, 0.5, 1.0, 2.0, 3.5, 4.0)):
+        np.testing.assert_allclose(where, trajs[1].position_at(t), atol=1e-12)  # each leg is the same motion
+    with pytest.raises(ValueError, match="cuts_s"):
+        LegFollower(trajs, follower, cuts_s=[float("nan")])
+    with pytest.raises(ValueError, match="non-empty"):
+        LegFollower({}, follower)
 
 
 def test_bad_timing_input():

@@ -29,7 +29,7 @@ from ...control import CalibrationSet, SyncFollower, SyncParams, Trajectory
 from ...geometry import Pose
 from ...planning import (HexGrid, Plan, Problem, TimingParams, find_conflicts, plan_optimal, plan_trajectories,
                          separation)
-from ...planning.execute import cusp_times
+from ...planning.execute import LegFollower
 from ...vehicle import MICRO_MVP, VehicleSpec
 from . import call_student, fail, passed, require_number
 
@@ -50,15 +50,14 @@ ACCURACY_ZERO_M = 0.05
 
 
 # ------------------------------------------------------------------------------------------ shared helpers
-class MissionDriver:
+class MissionDriver(LegFollower):
     """Follow a multi-phase schedule one tick at a time (for ``LiveRunner`` or a ``fleet.run`` loop).
 
-    The schedule is cut into legs at the cusps of any trajectory (as
-    :func:`mvp.planning.execute.follow_trajectories` does) and at the given phase boundaries, and each
-    leg is followed by its own calibrated :class:`mvp.control.SyncFollower`, switched at the cut instants
-    on the fleet clock. Cutting at a phase boundary makes the end of a phase the end of a path, so a
-    vehicle that arrives off its point keeps closing in on it until the next phase starts (inside one
-    long path it would stop as soon as its progress along the path caught up with the schedule).
+    A :class:`mvp.planning.execute.LegFollower` whose legs (cut at every cusp and at the phase
+    boundaries ``cuts_s``) are each followed by a calibrated :class:`mvp.control.SyncFollower`.
+    Cutting at a phase boundary makes the end of a phase the end of a path, so a vehicle that
+    arrives off its point keeps closing in on it until the next phase starts (inside one long
+    path it would stop as soon as its progress along the path caught up with the schedule).
 
     Parameters
     ----------
@@ -76,52 +75,12 @@ class MissionDriver:
     def __init__(self, trajectories: Mapping[int, Trajectory], spec: VehicleSpec = MICRO_MVP,
                  calibration: CalibrationSet | None = None, sync: SyncParams = SyncParams(),
                  cuts_s: Sequence[float] = ()) -> None:
-        if not isinstance(trajectories, Mapping) or not trajectories:
-            raise ValueError("trajectories must be a non-empty mapping {vehicle_id: Trajectory}")
         self.spec, self.calibration, self.sync = spec, calibration, sync
-        trajectories = dict(trajectories)
-        start = min(tr.start_time_s for tr in trajectories.values())
-        self.end_time_s = max(tr.end_time_s for tr in trajectories.values())
-        cusps = {t for tr in trajectories.values() for t in cusp_times(tr)}
-        for t in cuts_s:
-            if not (isinstance(t, (int, float, np.floating)) and math.isfinite(t)):
-                raise ValueError(f"cuts_s must hold finite times in seconds; got {t!r}")
-        cuts = sorted(t for t in cusps | {float(t) for t in cuts_s} if start + 1e-6 < t < self.end_time_s - 1e-6)
-        self.cuts = [t for k, t in enumerate(cuts) if k == 0 or t - cuts[k - 1] > 1e-6]
-        bounds = [start, *self.cuts, None]
-        self.legs = [{vid: _piece(tr, a, b) for vid, tr in trajectories.items()}
-                     for a, b in zip(bounds[:-1], bounds[1:])]
-        self.leg = 0
-        self.follower = self._follower(0)
-        self.last = None
+        super().__init__(trajectories, self._follower_for, cuts_s)
 
-    def _follower(self, k: int) -> SyncFollower:
-        leg = self.legs[k]
+    def _follower_for(self, leg: Mapping[int, Trajectory]) -> SyncFollower:
         wheel_map = None if self.calibration is None else self.calibration.wheel_map(list(leg), missing="ideal")
         return SyncFollower(leg, self.sync, spec=self.spec, wheel_map=wheel_map)
-
-    def __call__(self, poses: Mapping[int, Pose], time_s: float):
-        """Thrusts ``{vid: (left, right)}`` (a :class:`mvp.control.Commands`) at fleet time ``time_s``."""
-        while self.leg < len(self.cuts) and time_s >= self.cuts[self.leg]:
-            self.leg += 1
-            self.follower = self._follower(self.leg)
-        self.last = self.follower(poses, time_s)
-        return self.last
-
-
-def _piece(traj: Trajectory, t0: float, t1: float | None) -> Trajectory:
-    """The part of ``traj`` from ``t0`` to ``t1`` (None: to its end), starting with its position at ``t0``."""
-    times = traj.times_s
-    keep = (times > t0) & ((times < t1) if t1 is not None else True)
-    ts = [t0, *times[keep].tolist()]
-    ps = [traj.position_at(t0), *traj.points_m[keep]]
-    if t1 is not None:
-        ts.append(t1)
-        ps.append(traj.position_at(t1))
-    if len(ts) == 1:
-        ts.append(t0 + 1e-3)
-        ps.append(ps[0])
-    return Trajectory(np.asarray(ts), np.asarray(ps))
 
 
 def shift_schedule(schedule: Mapping, dt_s: float) -> dict:
