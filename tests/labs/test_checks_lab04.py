@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -166,10 +165,8 @@ def test_switch_cell_calibrates_the_twin_fleet(tmp_path):
     from mvp.geometry import Pose
     from mvp.labs.execute import execute_on_twin
 
-    notebook = tmp_path / NOTEBOOK.name          # the kernel runs in the notebook's folder: files land in tmp_path
-    shutil.copy(NOTEBOOK, notebook)
     start = {vid: Pose(0.3 + 0.18 * (vid - 1), 0.45, 0.0) for vid in range(1, 5)}
-    run = execute_on_twin(notebook, start)
+    run = execute_on_twin(NOTEBOOK, start, workdir=tmp_path)  # the kernel runs in tmp_path: files land there
     result, state, switch = run.result, run.vehicles, run.switch
     assert result.raised == {}, result.raised
     text = result.output_text(switch)

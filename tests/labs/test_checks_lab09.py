@@ -5,7 +5,6 @@ the student's filter on the hardware twin."""
 from __future__ import annotations
 
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -314,10 +313,8 @@ def test_switch_cell_runs_the_students_filter_on_the_twin_fleet(tmp_path):
         require_module(module, "runs a lab against the hardware twin")
     from mvp.labs.execute import execute_on_twin
 
-    notebook = tmp_path / NOTEBOOK.name
-    shutil.copy(NOTEBOOK, notebook)
     start = {vid: Pose(0.3 + 0.18 * (vid - 1), 0.45, 0.0) for vid in range(1, 5)}
-    run = execute_on_twin(notebook, start)
+    run = execute_on_twin(NOTEBOOK, start, workdir=tmp_path)  # the kernel runs in tmp_path: files land there
     result, state, switch = run.result, run.vehicles, run.switch
     assert result.raised == {}, result.raised
     text = result.output_text(switch)
