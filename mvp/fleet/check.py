@@ -14,7 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..sim.kernel import HAVE_NUMBA, jit
+from ..compiled import HAVE_NUMBA, jit
 from ..sim.simulator import ContactEvent
 from .supervision import SafetyEvent, SafetyParams, geofence_scales, guard_scales
 

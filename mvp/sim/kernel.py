@@ -19,19 +19,9 @@ import math
 
 import numpy as np
 
-try:  # numba is a dependency; the fallback keeps the simulator usable without it
-    import numba
+from ..compiled import HAVE_NUMBA, jit
 
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised only where numba is missing
-    numba = None
-    HAVE_NUMBA = False
-
-__all__ = ["HAVE_NUMBA", "jit", "compiled_step", "frame_poses", "P_SIZE"]
-
-def jit(function):
-    """``function`` compiled with numba (cached on disk), or unchanged where numba is missing."""
-    return numba.njit(cache=True, nogil=True)(function) if HAVE_NUMBA else function
+__all__ = ["HAVE_NUMBA", "compiled_step", "frame_poses", "P_SIZE"]
 
 
 # layout of the parameter vector handed to the compiled step (one array: cheap to dispatch)
@@ -53,7 +43,7 @@ _BRUTE_FORCE_MAX = 96  # same switch-over as mvp.sim.collisions
 
 
 def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, walls, result, frame_noise, frame_out,
-          near, anchor):
+          near, kept):
     """One sub-step in place; returns the contacts in ``result``, or in a larger new array when they do not fit.
 
     The result (int64) holds three counts at ``R_KEYS``, ``R_NEW_KEYS``, ``R_NEW_WALLS`` and
@@ -68,11 +58,17 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, walls, res
 
     For fleets beyond the brute-force size the broad phase keeps a neighbour list
     (``near``, int64, layout ``L_*``) of the pairs closer than reach + skin, built when the
-    footprint centres were at ``anchor`` (2N floats). While no centre has moved more than
+    footprint centres were at ``kept[:2N]`` (x and y of each). While no centre has moved more than
     half the skin since, every pair now closer than reach is on it, so each step only
     filters the list; it is rebuilt (in ascending pair order, as the reference gives) when
     a centre moved further, and ``result[R_LIST_NEED]`` asks for a longer ``near`` when the
     list did not fit (it is then rebuilt every step until the caller provides one).
+
+    ``kept`` (float64, ``kept_size(N)``) is what the step keeps between calls: the list's
+    anchor, then per vehicle the heading of the last step and its cosine and sine (the
+    next step rotates them by its turn instead of calling the library; NaN headings, or
+    headings changed since, are recomputed, and each vehicle is recomputed every 64 steps
+    so rounding cannot build up), then a step count.
     """
     n = x.shape[0]
     noise_sigma, decay, mean_w, lag, h = p[P_NOISE], p[P_DECAY], p[P_MEAN_W], p[P_LAG] > 0.0, p[P_H]
@@ -86,6 +82,11 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, walls, res
             frame_out[k, 1] = y[k]
             frame_out[k, 2] = th[k]
     # -- motors and kinematics --------------------------------------------------------------
+    cs = np.empty(n)
+    sn = np.empty(n)
+    trig = 2 * n  # where the heading cache starts in kept
+    refresh = int(kept[5 * n]) & 63
+    kept[5 * n] += 1.0
     for k in range(n):
         wl = 0.0
         wr = 0.0
@@ -114,25 +115,37 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, walls, res
         v = 0.5 * r * (wl + wr)
         om = r / axle * (wr - wl)
         half = (0.5 * h) * om
-        ratio = 1.0 if half == 0.0 else math.sin(half) / half
+        ratio, cos_half, sin_half = _half_turn(half)
         chord = (v * h) * ratio
-        heading = th[k] + half
-        x[k] = x[k] + chord * math.cos(heading)
-        y[k] = y[k] + chord * math.sin(heading)
-        th[k] = ((heading + half + math.pi) % (2.0 * math.pi)) - math.pi
+        t = th[k]
+        cache = trig + 3 * k
+        if kept[cache] == t and (k & 63) != refresh:
+            c = kept[cache + 1]
+            s = kept[cache + 2]
+        else:
+            c = math.cos(t)
+            s = math.sin(t)
+        heading = t + half
+        c, s = c * cos_half - s * sin_half, s * cos_half + c * sin_half  # the chord's direction, t + half
+        x[k] = x[k] + chord * c
+        y[k] = y[k] + chord * s
+        t = _wrap(heading + half)
+        c, s = c * cos_half - s * sin_half, s * cos_half + c * sin_half  # the new heading's
+        th[k] = t
+        cs[k] = c
+        sn[k] = s
+        kept[cache] = t
+        kept[cache + 1] = c
+        kept[cache + 2] = s
 
     # -- contacts -----------------------------------------------------------------------------
     cx = np.empty(n)
     cy = np.empty(n)
     ext_x = np.empty(n)
     ext_y = np.empty(n)
-    cs = np.empty(n)
-    sn = np.empty(n)
     for k in range(n):
-        c = math.cos(th[k])
-        s = math.sin(th[k])
-        cs[k] = c
-        sn[k] = s
+        c = cs[k]
+        s = sn[k]
         cx[k] = x[k] + off * c
         cy[k] = y[k] + off * s
         ac = abs(c)
@@ -158,7 +171,7 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, walls, res
         ci = ci[:m]
         cj = cj[:m]
     else:
-        ci, cj = _near_pairs(cx, cy, reach, p[P_SKIN], near, anchor, result)
+        ci, cj = _near_pairs(cx, cy, reach, p[P_SKIN], near, kept, result)
     m = ci.shape[0]
 
     push_x = np.empty(m)
@@ -306,8 +319,57 @@ def _step(x, y, th, speed, thrust, scale, deadband, noise, driven, p, walls, res
     return out
 
 
+def kept_size(n: int) -> int:
+    """Length of the ``kept`` array of the compiled step for ``n`` vehicles (see :func:`_step`)."""
+    return 5 * n + 1
+
+
+def new_kept(n: int) -> np.ndarray:
+    """A fresh ``kept`` array for ``n`` vehicles: nothing cached yet."""
+    kept = np.zeros(kept_size(n))
+    kept[2 * n:5 * n] = np.nan
+    return kept
+
+
+def _half_turn(half):
+    """``(sin(a)/a, cos(a), sin(a))`` of the half turn ``a`` (radians) of one step.
+
+    A step turns a vehicle by a few hundredths of a radian, where short Taylor series
+    are exact to the last bit or two and much cheaper than the library calls.
+    """
+    if abs(half) > 0.125:
+        sin_half = math.sin(half)
+        return sin_half / half, math.cos(half), sin_half
+    a2 = half * half  # the first omitted terms are below 3e-21 (ratio) and 2e-24 (cosine) at |a| = 0.125
+    ratio = 1.0 + a2 * (-1.0 / 6.0 + a2 * (1.0 / 120.0 + a2 * (-1.0 / 5040.0 + a2 * (
+        1.0 / 362880.0 + a2 * (-1.0 / 39916800.0)))))
+    cos_half = 1.0 + a2 * (-0.5 + a2 * (1.0 / 24.0 + a2 * (-1.0 / 720.0 + a2 * (1.0 / 40320.0 + a2 * (
+        -1.0 / 3628800.0 + a2 * (1.0 / 479001600.0))))))
+    return ratio, cos_half, half * ratio
+
+
+def _wrap(angle):
+    """``((angle + pi) % 2 pi) - pi``, bit for bit, without the division for angles in [-3 pi, 3 pi)."""
+    u = angle + math.pi
+    two_pi = 2.0 * math.pi
+    if u >= two_pi:
+        if u < 2.0 * two_pi:
+            u -= two_pi  # exact (Sterbenz), as fmod is
+        else:
+            u %= two_pi
+    elif u < 0.0:
+        if u >= -two_pi:
+            u += two_pi  # what Python's and numpy's modulo do for a negative remainder
+        else:
+            u %= two_pi
+    return u - math.pi
+
+
 def _near_pairs(cx, cy, reach, skin, near, anchor, result):
-    """The pairs closer than ``reach``, in ascending (i, j) order, from the kept neighbour list."""
+    """The pairs closer than ``reach``, in ascending (i, j) order, from the kept neighbour list.
+
+    ``anchor`` holds from its start the centres the list was built at, x and y of each vehicle.
+    """
     n = cx.shape[0]
     cap = (near.shape[0] - L_HEAD) // 2
     fresh = near[L_COUNT] >= 0
@@ -401,7 +463,7 @@ def _grid_candidates(cx, cy, reach):
     ci = np.empty(cap, np.int64)
     cj = np.empty(cap, np.int64)
     m = 0
-    offsets = (0, stride - 1, stride, stride + 1, 1)
+    offsets = np.array([0, stride - 1, stride, stride + 1, 1])
     for a in range(n):
         ka = skey[a]
         xa = sx[a]
@@ -443,9 +505,8 @@ def frame_poses(x, y, th, x0, y0, th0, a, noise, out):
     """A camera frame's poses into ``out`` (N, 3): the state a fraction ``a`` of the way from
     ``(x0, y0, th0)`` to ``(x, y, th)`` plus ``noise`` (N, 3; empty for none), heading wrapped."""
     n = x.shape[0]
-    two_pi = 2.0 * math.pi
     for k in range(n):
-        dth = ((th[k] - th0[k] + math.pi) % two_pi) - math.pi
+        dth = _wrap(th[k] - th0[k])
         px = x0[k] + a * (x[k] - x0[k])
         py = y0[k] + a * (y[k] - y0[k])
         pt = th0[k] + a * dth
@@ -455,15 +516,14 @@ def frame_poses(x, y, th, x0, y0, th0, a, noise, out):
             pt += noise[k, 2]
         out[k, 0] = px
         out[k, 1] = py
-        out[k, 2] = ((pt + math.pi) % two_pi) - math.pi
+        out[k, 2] = _wrap(pt)
     return out
 
 
-if HAVE_NUMBA:
-    _grid_candidates = numba.njit(cache=True, nogil=True)(_grid_candidates)
-    _near_pairs = numba.njit(cache=True, nogil=True)(_near_pairs)
-    _within = numba.njit(cache=True, nogil=True)(_within)
-    compiled_step = numba.njit(cache=True, nogil=True)(_step)
-    frame_poses = numba.njit(cache=True, nogil=True)(frame_poses)
-else:  # pragma: no cover
-    compiled_step = None
+_half_turn = jit(inline=True)(_half_turn)
+_wrap = jit(inline=True)(_wrap)
+_grid_candidates = jit(_grid_candidates)
+_near_pairs = jit(_near_pairs)
+_within = jit(_within)
+frame_poses = jit(frame_poses)
+compiled_step = jit(_step) if HAVE_NUMBA else None

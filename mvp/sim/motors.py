@@ -102,6 +102,9 @@ class Motors:
         Time each vehicle has spent with a non-zero thrust (drains the battery).
     speed_rad_s : numpy.ndarray, shape (N, 2)
         Current wheel speeds.
+    scale : numpy.ndarray, shape (N, 2)
+        Target wheel speed (rad/s) per unit of thrust beyond the deadband, battery included
+        (refreshed once per simulated second of :meth:`finish`).
     """
 
     def __init__(self, n: int, max_wheel_speed_rad_s: float, faults: MotorFaults, rng: np.random.Generator) -> None:
@@ -114,12 +117,10 @@ class Motors:
         self.drag = rng.uniform(*faults.drag_range, size=n)
         self.driven_s = np.zeros(n)
         self.speed_rad_s = np.zeros((n, 2))
-        self._scale: np.ndarray | None = None
-        self._since_refresh_s = 0.0
-        self._lag_dt = -1.0
+        self._noisy = faults.speed_noise > 0
         self._noise_block = np.empty((0, n, 2))
         self._noise_next = 0
-        self._decay = self._mean_w = 0.0
+        self._refresh()
 
     def battery_factor(self) -> np.ndarray:
         """Fraction of full speed the cell still gives each vehicle, shape (N,)."""
@@ -132,42 +133,48 @@ class Motors:
     def _refresh(self) -> None:
         # speed per unit of thrust beyond the deadband; the battery term changes by ~1e-5 a second,
         # so it is refreshed once per simulated second rather than every step
-        self._scale = self.effective_gain() * self.max_wheel_speed_rad_s / (1.0 - self.deadband)
+        self.scale = self.effective_gain() * self.max_wheel_speed_rad_s / (1.0 - self.deadband)
         self._since_refresh_s = 0.0
 
     def target_speed(self, thrust: np.ndarray) -> np.ndarray:
         """Steady-state wheel speeds (rad/s) for thrusts of shape (N, 2), without noise."""
-        if self._scale is None:
-            self._refresh()
         mag = np.abs(thrust) - self.deadband
         np.maximum(mag, 0.0, out=mag)
-        mag *= self._scale
+        mag *= self.scale
         return np.copysign(mag, thrust)
 
-    def prepare(self, dt_s: float):
-        """Per-step inputs shared by the numpy and the compiled step.
+    def noise_draws(self) -> np.ndarray:
+        """This step's standard-normal speed-noise draws, shape (N, 2); empty without noise.
 
-        Returns ``(scale, noise, decay, mean_weight)``: speed per unit thrust beyond the
-        deadband (N, 2), this step's standard-normal noise draws (N, 2; empty without
-        noise), and the lag's decay and mean weights for ``dt_s``.
+        Drawn 64 steps at a time: one generator call instead of one per step.
         """
-        if self._scale is None:
-            self._refresh()
-        faults = self.faults
-        if faults.speed_noise > 0:
-            # drawn 64 steps at a time: one generator call instead of one per step
-            if self._noise_next >= len(self._noise_block):
-                self._noise_block = self._rng.standard_normal((64, *self.gain.shape))
-                self._noise_next = 0
-            noise = self._noise_block[self._noise_next]
-            self._noise_next += 1
-        else:
-            noise = _NO_NOISE
-        if faults.lag_s > 0 and dt_s != self._lag_dt:
-            self._lag_dt = dt_s
-            self._decay = math.exp(-dt_s / faults.lag_s)
-            self._mean_w = (faults.lag_s / dt_s) * (1.0 - self._decay)
-        return self._scale, noise, self._decay, self._mean_w
+        if not self._noisy:
+            return _NO_NOISE
+        if self._noise_next >= len(self._noise_block):
+            self._noise_block = self._rng.standard_normal((64, *self.gain.shape))
+            self._noise_next = 0
+        self._noise_next += 1
+        return self._noise_block[self._noise_next - 1]
+
+    def lag_weights(self, dt_s: float) -> tuple[float, float]:
+        """``(decay, mean_weight)`` of the first-order lag over a step of ``dt_s`` seconds (0, 0 without lag).
+
+        Over the step the wheel speed goes from ``s`` to ``target + (s - target) * decay`` and
+        averages ``target + (s - target) * mean_weight``.
+        """
+        lag = self.faults.lag_s
+        if lag <= 0:
+            return 0.0, 0.0
+        decay = math.exp(-dt_s / lag)
+        return decay, (lag / dt_s) * (1.0 - decay)
+
+    def prepare(self, dt_s: float):
+        """Per-step inputs of the numpy step: ``(scale, noise, decay, mean_weight)``.
+
+        Speed per unit thrust beyond the deadband (N, 2), this step's standard-normal noise
+        draws (:meth:`noise_draws`), and the lag's weights for ``dt_s`` (:meth:`lag_weights`).
+        """
+        return (self.scale, self.noise_draws(), *self.lag_weights(dt_s))
 
     def finish(self, thrust: np.ndarray, dt_s: float, drained: bool = False) -> None:
         """Book-keeping after a step: battery drain while driving.

@@ -19,7 +19,7 @@ from ..arena import Arena
 from ..geometry import Pose
 from ..vehicle import MICRO_MVP, VehicleSpec, integrate_ddr, wheel_speeds_to_twist
 from .collisions import Collider
-from .kernel import HAVE_NUMBA, P_SIZE, compiled_step
+from .kernel import HAVE_NUMBA, P_FRAME, P_SIZE, R_HEAD, compiled_step
 from . import kernel as _k
 from .measurement import CameraModel, Frame, MeasurementModel
 from .motors import MotorFaults, Motors
@@ -140,8 +140,9 @@ class Simulator:
         self._wall_mask = np.zeros(n, dtype=bool)
         self._result = np.zeros(_k.R_HEAD + 16 * n + 64, dtype=np.int64)  # the compiled step's contacts
         self._near = np.full(_k.L_HEAD + 2 * (16 * n + 64), -1, dtype=np.int64)  # its kept neighbour list
-        self._anchor = np.zeros(2 * n)
+        self._kept = _k.new_kept(n)  # what else it keeps between steps
         self._params = np.zeros(P_SIZE)
+        self._params_h = math.nan  # the step length the parameter vector is for
         if start is None:
             xy = self.arena.grid(n, START_SPACING_M, margin)
             self.x, self.y = xy[:, 0].copy(), xy[:, 1].copy()
@@ -202,20 +203,10 @@ class Simulator:
 
     def _compiled_substep(self, h: float) -> None:
         """One sub-step in one call of the compiled kernel, camera frame included."""
-        m, measure, t0 = self.motors, self.measure, self.time_s
-        scale, noise, decay, mean_w = m.prepare(h)
-        p = self._params
-        if p[_k.P_H] != h:  # the parameter vector depends only on the step length
-            spec, col, f = self.spec, self.collider, m.faults
-            p[:] = 0.0
-            p[_k.P_NOISE], p[_k.P_DECAY], p[_k.P_MEAN_W], p[_k.P_LAG], p[_k.P_H] = (
-                f.speed_noise, decay, mean_w, float(f.lag_s > 0), h)
-            p[_k.P_R], p[_k.P_AXLE], p[_k.P_HL], p[_k.P_HW], p[_k.P_OFF] = (
-                spec.wheel_radius_m, spec.axle_length_m, col.hl, col.hw, col.offset)
-            p[_k.P_W], p[_k.P_H_ARENA], p[_k.P_REACH], p[_k.P_ITER], p[_k.P_SLOP] = (
-                col.arena_w_m, col.arena_h_m, col.reach, col.iterations, col.slop_m)
-            p[_k.P_DRAIN] = float(f.battery_drain_per_hour > 0)
-            p[_k.P_SKIN] = _k.NEAR_LIST_SKIN_M
+        m, measure, t0, p = self.motors, self.measure, self.time_s, self._params
+        if h != self._params_h:  # the parameter vector depends only on the step length
+            self._set_params(h)
+        noise = m.noise_draws()  # before the camera's: the numpy step draws in this order too
         a = measure.frame_in_step(t0, t0 + h)
         before = None
         if a is None:  # several frames inside one step (a step longer than the frame period)
@@ -224,23 +215,40 @@ class Simulator:
             frame_noise, frame = measure.open_frame()
         else:
             frame_noise = frame = _NO_FRAME
-        p[_k.P_FRAME] = a
-        self._result = out = compiled_step(self.x, self.y, self.theta, m.speed_rad_s, self.thrust, scale,
-                                           m.deadband, noise, m.driven_s, p, self._wall_mask, self._result,
-                                           frame_noise, frame, self._near, self._anchor)
+        p[P_FRAME] = a
+        self._result = out = compiled_step(self.x, self.y, self.theta, m.speed_rad_s, self.thrust, m.scale,
+                                           m.deadband, noise, m.driven_s, p, self._wall_mask,
+                                           self._result, frame_noise, frame, self._near, self._kept)
         m.finish(self.thrust, h, drained=True)
         self.steps += 1
         self.time_s = t0 + h
-        n_keys, n_new, n_walls, list_need = out[:_k.R_HEAD].tolist()
+        n_keys, n_new, n_walls, list_need = out[:R_HEAD].tolist()
         if list_need:  # the neighbour list outgrew its buffer (a pile-up): a longer one from the next step
             self._near = np.full(_k.L_HEAD + 4 * list_need, -1, dtype=np.int64)
         if n_new or n_walls:
-            new = _k.R_HEAD + n_keys
+            new = R_HEAD + n_keys
             self._log(out[new:new + n_new], out[new + n_new:new + n_new + n_walls])
         if a >= 0.0:
             measure.close_frame(frame)
         elif before is not None:
             measure.capture(self.time_s, self.x, self.y, self.theta, before)
+
+    def _set_params(self, h: float) -> None:
+        """Fill the compiled step's parameter vector for sub-steps of ``h`` seconds."""
+        spec, col, m = self.spec, self.collider, self.motors
+        f = m.faults
+        decay, mean_w = m.lag_weights(h)
+        p = self._params
+        p[:] = 0.0
+        p[_k.P_NOISE], p[_k.P_DECAY], p[_k.P_MEAN_W], p[_k.P_LAG], p[_k.P_H] = (
+            f.speed_noise, decay, mean_w, float(f.lag_s > 0), h)
+        p[_k.P_R], p[_k.P_AXLE], p[_k.P_HL], p[_k.P_HW], p[_k.P_OFF] = (
+            spec.wheel_radius_m, spec.axle_length_m, col.hl, col.hw, col.offset)
+        p[_k.P_W], p[_k.P_H_ARENA], p[_k.P_REACH], p[_k.P_ITER], p[_k.P_SLOP] = (
+            col.arena_w_m, col.arena_h_m, col.reach, col.iterations, col.slop_m)
+        p[_k.P_DRAIN] = float(f.battery_drain_per_hour > 0)
+        p[_k.P_SKIN] = _k.NEAR_LIST_SKIN_M
+        self._params_h = h
 
     def _log(self, new_keys: np.ndarray, new_walls: np.ndarray) -> None:
         n, ids, log = len(self.ids), self.ids, self.log

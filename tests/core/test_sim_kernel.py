@@ -97,3 +97,33 @@ def test_compiled_matches_numpy_after_a_pile_up():
     assert len(b._near) > capacity, "the pile-up should have outgrown the neighbour list"
     assert np.allclose(a.x, b.x, atol=1e-9) and np.allclose(a.y, b.y, atol=1e-9)
     assert [(e.vehicle, e.other) for e in a.events] == [(e.vehicle, e.other) for e in b.events]
+
+
+def test_heading_cache_follows_edits_and_stays_exact():
+    """The compiled step rotates each heading's cosine and sine instead of recomputing them:
+    headings set from outside between steps are honoured, and after thousands of steps of
+    turning the cached values are still the library's to within a few ulps."""
+    require_module("numba", "compiles the simulator's physics step")
+    from mvp.sim.kernel import kept_size
+
+    n = 12
+    sims = [Simulator(n, seed=8, backend=b) for b in ("numpy", "compiled")]
+    rng = np.random.default_rng(8)
+    for k in range(3000):
+        if k % 40 == 0:
+            thrust = rng.uniform(-1, 1, (n, 2))
+        if k in (700, 701, 1500):  # headings edited in place, as a test or a lab might
+            new = rng.uniform(-np.pi, np.pi, n)
+            for s in sims:
+                s.theta[:] = new
+        for s in sims:
+            s.thrust[:] = thrust
+            s.step(0.01)
+    a, b = sims
+    assert np.allclose(a.x, b.x, atol=1e-9) and np.allclose(a.theta, b.theta, atol=1e-9)
+    kept = b._kept
+    assert kept.shape == (kept_size(n),)
+    cached = kept[2 * n:5 * n].reshape(n, 3)
+    np.testing.assert_array_equal(cached[:, 0], b.theta)
+    np.testing.assert_allclose(cached[:, 1], np.cos(b.theta), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(cached[:, 2], np.sin(b.theta), rtol=0, atol=1e-14)
