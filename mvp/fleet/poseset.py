@@ -32,7 +32,7 @@ class PoseSet(Mapping[int, Pose]):
     ...     print(vid, x, y, theta)
     """
 
-    __slots__ = ("time", "_ids", "_xyt", "_stamps", "_rows", "missing")
+    __slots__ = ("time", "_ids_", "_xyt_", "_stamps", "_rows", "_missing", "_unseen")
 
     def __init__(
         self,
@@ -43,11 +43,52 @@ class PoseSet(Mapping[int, Pose]):
         missing: Sequence[int] = (),
     ) -> None:
         self.time = float(time_s)
-        self._ids = tuple(ids)
-        self._xyt = np.asarray(xyt, dtype=float).reshape(len(self._ids), 3)
+        self._ids_ = tuple(ids)
+        self._xyt_ = np.asarray(xyt, dtype=float).reshape(len(self._ids_), 3)
         self._stamps = None if stamps_s is None else np.asarray(stamps_s, dtype=float)  # None: all at ``time``
         self._rows: dict[int, int] | None = None
-        self.missing: tuple[int, ...] = tuple(missing)
+        self._missing: tuple[int, ...] = tuple(missing)
+        self._unseen = None
+
+    @classmethod
+    def seen_in_frame(cls, time_s: float, ids: np.ndarray, xyt: np.ndarray, seen: np.ndarray) -> "PoseSet":
+        """The vehicles of one frame that were seen: ``ids`` (N,) int array, ``xyt`` (N, 3), ``seen`` (N,) bool.
+
+        The subset is taken when the pose set is first read, so a frame nobody looks
+        at costs nothing however large the fleet (the arrays must not change afterwards).
+        """
+        poses = cls.__new__(cls)
+        poses.time = float(time_s)
+        poses._stamps = poses._rows = None
+        poses._unseen = (ids, xyt, seen)
+        return poses
+
+    def _split(self) -> None:
+        ids, xyt, seen = self._unseen
+        rows = np.flatnonzero(seen)
+        self._ids_ = tuple(ids[rows].tolist())
+        self._xyt_ = xyt[rows]
+        self._missing = tuple(ids[~seen].tolist())
+        self._unseen = None
+
+    @property
+    def _ids(self) -> tuple[int, ...]:
+        if self._unseen is not None:
+            self._split()
+        return self._ids_
+
+    @property
+    def _xyt(self) -> np.ndarray:
+        if self._unseen is not None:
+            self._split()
+        return self._xyt_
+
+    @property
+    def missing(self) -> tuple[int, ...]:
+        """Ids asked for but not seen in this frame."""
+        if self._unseen is not None:
+            self._split()
+        return self._missing
 
     @classmethod
     def from_poses(cls, time_s: float, poses: Mapping[int, Pose], missing: Sequence[int] = ()) -> "PoseSet":

@@ -82,6 +82,7 @@ class SimFleet(Fleet):
         else:
             raise ValueError(f"realtime must be True, False or a speed-up factor > 0; got {realtime!r}")
         self._frame_cache: tuple[object, PoseSet] | None = None
+        self._id_array = np.array(self.ids, dtype=np.int64)
         if record is not None:
             self.record(record)
 
@@ -98,13 +99,7 @@ class SimFleet(Fleet):
         if cached is not None and cached[0] is frame and self.sim.measure.model.period_s is not None:
             full = cached[1]
         else:
-            if frame.seen.all():
-                full = PoseSet(frame.time_s, self.ids, frame.xyt, None, ())
-            else:
-                rows = np.flatnonzero(frame.seen)
-                seen_ids = [self.ids[k] for k in rows]
-                missing = [self.ids[k] for k in np.flatnonzero(~frame.seen)]
-                full = PoseSet(frame.time_s, seen_ids, frame.xyt[rows], None, missing)
+            full = PoseSet.seen_in_frame(frame.time_s, self._id_array, frame.xyt, frame.seen)
             self._frame_cache = (frame, full)
         if ids is None:
             return full

@@ -227,3 +227,15 @@ def test_place_and_sim_options_validation():
         mvp.Fleet.sim(200, arena=mvp.Arena())
     big = mvp.Fleet.sim(1000)
     assert big.arena.width_m > 1.5 and len(big.poses()) > 950
+
+
+def test_pose_set_of_a_frame_holds_the_seen_rows_whichever_is_read_first():
+    from mvp.fleet.poseset import PoseSet
+
+    ids, xyt, seen = np.array([3, 5, 7, 9]), np.arange(12.0).reshape(4, 3), np.array([True, False, True, False])
+    first = PoseSet.seen_in_frame(1.5, ids, xyt, seen)
+    assert first.missing == (5, 9) and list(first) == [3, 7] and len(first) == 2
+    second = PoseSet.seen_in_frame(1.5, ids, xyt, seen)
+    np.testing.assert_array_equal(second.array(), xyt[[0, 2]])
+    assert second[7] == mvp.Pose(6.0, 7.0, 8.0) and 5 not in second and second.missing == (5, 9)
+    assert PoseSet.seen_in_frame(0.0, ids, xyt, np.ones(4, bool)).missing == ()
