@@ -17,8 +17,10 @@ Prints, on the default arena's honeycomb:
    limit); "optimal" counts proven optima; goal: 20 robots optimal in <= 2 s median;
 2. the bounded-suboptimal prioritized planner for 100 robots on a 3 m x 1.8 m
    arena (goal <= 5 s) with its gap to the lower bound;
-3. one ORCA step for 100 agents in numpy (goal <= 2 ms) against pyrvo (RVO2 C++
-   plus Python set/get; goal: within 3x) when pyrvo is installed.
+3. one ORCA step for 100 agents (goal <= 2 ms; half-planes in numpy, the linear
+   programs compiled) against pyrvo (RVO2 C++ plus Python set/get; goal: within 3x)
+   when pyrvo is installed; and the same step all in numpy (the reference and the
+   fallback without numba), for comparison.
 """
 
 from __future__ import annotations
@@ -32,7 +34,9 @@ import numpy as np
 
 from mvp.arena import Arena
 from mvp.planning import OBJECTIVES, HexGrid, MilpOptions, plan_optimal, plan_prioritized
+from mvp.planning import orca
 from mvp.planning.orca import OrcaParams, OrcaSim, orca_velocities
+from mvp.planning.orca_lp import solve_lines_numpy
 from mvp.planning.scenarios import random_problem
 
 
@@ -128,10 +132,16 @@ def bench_orca(chunks: int) -> None:
     print("\n== ORCA, 100 agents, one step (RVO2 example settings; best chunk, median in brackets) ==")
     print("baseline: pyrvo (RVO2 C++) with the Python set/get of every agent's position, velocity and")
     print("preferred velocity and the read-back, as a Python controller would use it")
-    print(f"{'state':16s} {'numpy ms':>16s} {'pyrvo ms':>16s} {'ratio':>6s} {'max |dv| m/s':>12s}  goals <= 2 ms; <= 3x")
+    print(f"{'state':16s} {'ours ms':>16s} {'pyrvo ms':>16s} {'ratio':>6s} {'max |dv| m/s':>12s}  goals <= 2 ms; <= 3x")
+    numpy_only = {}
     for name, (pos, vel, pref) in states.items():
         ours = orca_velocities(pos, vel, pref, params)
         best, med = _chunks(lambda: orca_velocities(pos, vel, pref, params), chunks, 5)
+        compiled, orca._solve_lines = orca._solve_lines, solve_lines_numpy  # the numpy linear programs, for the row below
+        try:
+            numpy_only[name] = _chunks(lambda: orca_velocities(pos, vel, pref, params), max(3, chunks // 4), 5)
+        finally:
+            orca._solve_lines = compiled
         if pyrvo is None:
             print(f"{name:16s} {best:7.3f} ({med:6.3f}) {'-':>16s}  pyrvo is not installed (pip install pyrvo): "
                   f"comparison skipped; {'PASS' if best <= 2 else 'BELOW GOAL'}")
@@ -155,6 +165,8 @@ def bench_orca(chunks: int) -> None:
         err = float(np.abs(ours - out["v"]).max())
         print(f"{name:16s} {best:7.3f} ({med:6.3f}) {rbest:7.3f} ({rmed:6.3f}) {best / rbest:6.2f} {err:12.2e}  "
               f"{'PASS' if best <= 2 else 'BELOW GOAL'}; {'PASS' if best <= 3 * rbest else 'BELOW GOAL'}")
+        nbest, nmed = numpy_only[name]
+        print(f"{'  all in numpy':16s} {nbest:7.3f} ({nmed:6.3f}) {'':16s} {nbest / rbest:6.2f}")
 
 
 def main() -> int:

@@ -13,8 +13,8 @@
 - :mod:`~mvp.planning.exhaustive`: a brute-force reference for tiny instances;
 - :mod:`~mvp.planning.timing`: plans to time-synchronized trajectories, separation check;
 - :mod:`~mvp.planning.execute`: following them on a fleet with the synchronized follower;
-- :mod:`~mvp.planning.orca`: reciprocal collision avoidance (ORCA) in numpy and the
-  holonomic-to-differential-drive mapping;
+- :mod:`~mvp.planning.orca`: reciprocal collision avoidance (ORCA; half-planes in numpy,
+  compiled linear programs) and the holonomic-to-differential-drive mapping;
 - :mod:`~mvp.planning.scenarios`: random instances, swaps, the antipodal circle.
 
 Example

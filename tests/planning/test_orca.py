@@ -1,4 +1,4 @@
-"""ORCA in numpy: against an independent optimiser, against RVO2 (pyrvo, optional), the DDR mapping."""
+"""ORCA: against an independent optimiser, against RVO2 (pyrvo, optional), compiled against numpy, the DDR mapping."""
 
 import math
 
@@ -7,9 +7,12 @@ import pytest
 from scipy.optimize import minimize
 
 from mvp.arena import Arena
-from mvp.planning.obstacles import CircleObstacle
-from mvp.planning.orca import (OrcaParams, OrcaSim, _agent_lines, _lp2, _neighbours, control_point_radius_m,
-                               holonomic_to_twist, orca_velocities, static_lines, velocities_to_thrusts)
+from mvp.planning.obstacles import BoxObstacle, CircleObstacle
+from mvp.planning.orca import (OrcaParams, OrcaSim, _agent_lines, _half_planes, _lp2, _neighbours,
+                               control_point_radius_m, holonomic_to_twist, orca_velocities, static_lines,
+                               velocities_to_thrusts)
+from mvp.planning.orca_kernel import solve_lines
+from mvp.planning.orca_lp import solve_lines_numpy
 from mvp.planning.scenarios import circle_swap
 from mvp.testing import require_module
 from mvp.vehicle import MICRO_MVP, thrusts_to_twist
@@ -61,11 +64,18 @@ def test_feasible_velocities_are_the_constrained_optimum():
         np.testing.assert_allclose(out[a], ref.x, atol=1e-4)
 
 
+def _numpy_reference(pos, vel, pref, params):
+    """orca_velocities with the numpy linear programs (the reference of the compiled ones)."""
+    n = len(pos)
+    point, direc, valid, num_obst = _half_planes(pos, vel, np.full(n, params.radius_m), params, None, (), 0.0)
+    return solve_lines_numpy(point, direc, valid, num_obst, np.full(n, params.max_speed_m_s), pref)
+
+
 def test_velocities_agree_with_rvo2():
     require_module("pyrvo", "pyrvo (RVO2 bindings) is the optional independent ORCA reference")
     import pyrvo
 
-    states = [_random_state(30, s) for s in range(6)] + [_circle_jam()]
+    states = [_random_state(30, s) for s in range(6)] + [_circle_jam(steps=100), _circle_jam()]
     checked = 0
     for pos, vel, pref in states:
         sim = pyrvo.RVOSimulator(RVO_DEMO.time_step_s, RVO_DEMO.neighbor_dist_m, RVO_DEMO.max_neighbors,
@@ -78,12 +88,61 @@ def test_velocities_agree_with_rvo2():
             sim.set_agent_pref_velocity(i, (float(pref[i, 0]), float(pref[i, 1])))
         sim.do_step()
         ref = np.array([[sim.get_agent_velocity(i).x, sim.get_agent_velocity(i).y] for i in range(len(pos))])
-        ours = orca_velocities(pos, vel, pref, RVO_DEMO)
         feasible = _lines_and_feasible(pos, vel, pref, RVO_DEMO)[3]
-        assert np.abs(ours - ref)[feasible].max() <= 1e-3
-        assert np.abs(ours - ref).max() <= 2e-3   # the 3-D fallback too (RVO2 computes in float32)
+        for ours in (orca_velocities(pos, vel, pref, RVO_DEMO), _numpy_reference(pos, vel, pref, RVO_DEMO)):
+            assert np.abs(ours - ref)[feasible].max() <= 1e-3
+            assert np.abs(ours - ref).max() <= 2e-3   # the 3-D fallback too (RVO2 computes in float32)
         checked += int(feasible.sum())
     assert checked > 100
+
+
+def _twin_cases():
+    """Half-planes ``(point, direction, valid, num_obst, max_speed, pref)`` of varied scenes, many infeasible."""
+    for seed in range(8):
+        pos, vel, pref = _random_state(30, seed, spacing=3.3 if seed % 2 else 4.0)
+        rng = np.random.default_rng(100 + seed)
+        n = len(pos)
+        radius, vmax = rng.uniform(1.2, 1.6, n), rng.uniform(1.0, 3.0, n)
+        yield *_half_planes(pos, vel, radius, RVO_DEMO, None, (), 0.0), vmax, pref
+    for steps in (100, 300):
+        pos, vel, pref = _circle_jam(steps=steps)
+        n = len(pos)
+        yield *_half_planes(pos, vel, np.full(n, RVO_DEMO.radius_m), RVO_DEMO, None, (), 0.0), \
+            np.full(n, RVO_DEMO.max_speed_m_s), pref
+    # a crowd in the arena around obstacles: static lines at the front, some agents pressed into walls
+    arena = Arena()
+    params = OrcaParams(radius_m=0.06, max_speed_m_s=0.1)
+    obstacles = [CircleObstacle(0.75, 0.45, 0.08), BoxObstacle(0.2, 0.6, 0.3, 0.7)]
+    starts, goals, _ = circle_swap(20, arena, radius_m=0.38)
+    sim = OrcaSim(starts, goals, params, arena=arena, obstacles=obstacles)
+    rng = np.random.default_rng(7)
+    for step in range(120):
+        sim.step()
+        if step % 8 == 0:
+            vel = sim.vel + rng.normal(0, 0.05, sim.vel.shape)
+            pos = sim.pos + rng.normal(0, 0.01, sim.pos.shape)
+            yield *_half_planes(pos, vel, np.full(20, params.radius_m), params, arena, obstacles, 0.005), \
+                np.full(20, params.max_speed_m_s), sim.preferred()
+
+
+def test_compiled_programs_match_the_numpy_reference():
+    """The compiled per-agent programs (RVO2's loops; plain Python without numba) and the numpy ones agree."""
+    fallback = {0: 0, 1: 0}     # agents taking the 3-D program, without / with static lines
+    for point, direc, valid, num_obst, vmax, pref in _twin_cases():
+        compiled = solve_lines(point, direc, valid, num_obst, vmax, pref)
+        reference = solve_lines_numpy(point, direc, valid, num_obst, vmax, pref)
+        np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-9)
+        P, D = point[..., 0] + 1j * point[..., 1], direc[..., 0] + 1j * direc[..., 1]
+        fail = _lp2(P, D, valid, vmax, pref[:, 0] + 1j * pref[:, 1])[1]
+        fallback[int(num_obst > 0)] += int((fail < valid.shape[1]).sum())
+    assert fallback[0] >= 100 and fallback[1] >= 100
+    # no neighbours at all: the preferred velocity clipped to the speed disc
+    out = solve_lines(np.zeros((2, 0, 2)), np.zeros((2, 0, 2)), np.zeros((2, 0), bool), 0, np.array([1.0, 1.0]),
+                      np.array([[3.0, 4.0], [0.3, 0.4]]))
+    np.testing.assert_allclose(out, [[0.6, 0.8], [0.3, 0.4]])
+    np.testing.assert_allclose(orca_velocities(np.zeros((1, 2)), np.zeros((1, 2)), [[3.0, 4.0]], RVO_DEMO),
+                               [[1.2, 1.6]])
+    assert orca_velocities(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2))).shape == (0, 2)
 
 
 def test_holonomic_circle_swap_keeps_discs_apart():
