@@ -172,16 +172,11 @@ def follow_trajectories(fleet, trajectories: Mapping[int, Trajectory], hz: float
 
     if follower is None:
         follower = lambda trajs: SyncFollower(trajs, spec=fleet.spec)  # noqa: E731
-    legs = split_at_cusps(trajectories)
-    end = max(tr.end_time_s for tr in trajectories.values()) + extra_s
-    for k, leg in enumerate(legs):
-        leg_end = end if k == len(legs) - 1 else min(tr.end_time_s for tr in leg.values())
-        ctrl = follower(leg)
-        seconds = leg_end - fleet.time
-        if seconds <= 0:
-            continue
+    legs = LegFollower(trajectories, follower)
+    seconds = legs.end_time_s + extra_s - fleet.time
+    if seconds > 0:
         for _ in fleet.run(hz=hz, seconds=seconds):
-            fleet.drive(ctrl(fleet.poses(), fleet.time))
+            fleet.drive(legs(fleet.poses(), fleet.time))
             if on_tick is not None:
                 on_tick(fleet)
     fleet.stop()
