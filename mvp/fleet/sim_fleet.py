@@ -96,7 +96,7 @@ class SimFleet(Fleet):
         self._require_open()
         frame = self.sim.frame()
         cached = self._frame_cache
-        if cached is not None and cached[0] is frame and self.sim.measure.model.period_s is not None:
+        if cached is not None and cached[0] is frame and self.sim.measure.period_s is not None:
             full = cached[1]
         else:
             full = PoseSet.seen_in_frame(frame.time_s, self._id_array, frame.xyt, frame.seen)

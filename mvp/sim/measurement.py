@@ -103,6 +103,7 @@ class MeasurementModel:
 
     def __init__(self, model: CameraModel, n: int, rng: np.random.Generator) -> None:
         self.model = model
+        self.period_s = model.period_s  # seconds between frames; None for the ideal camera
         self.n = n
         self._rng = rng
         self._pending: deque[Frame] = deque()
@@ -125,7 +126,7 @@ class MeasurementModel:
         step is taken at its exact time by interpolating between the two states, so frame
         times are those of a real camera, not of the physics step.
         """
-        period = self.model.period_s
+        period = self.period_s
         if period is None:
             return
         while time_s + 1e-12 >= self._next_capture_s:
@@ -172,7 +173,7 @@ class MeasurementModel:
         would interpolate) when exactly one is, and None when more than one is due (the
         caller then uses :meth:`capture`).
         """
-        period = self.model.period_s
+        period = self.period_s
         due = self._next_capture_s
         if period is None or end_s + 1e-12 < due:
             return -1.0
@@ -189,18 +190,18 @@ class MeasurementModel:
         """Deliver the frame opened with :meth:`open_frame`, its poses filled in ``xyt``."""
         due = self._next_capture_s
         self._deliver(due, xyt, self._open_seen)
-        self._next_capture_s = due + self.model.period_s
+        self._next_capture_s = due + self.period_s
 
     def latest(self, time_s: float, x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> Frame | None:
         """The newest delivered frame; for the ideal camera, the present truth."""
-        if self.model.period_s is None:
+        if self.period_s is None:
             return Frame(time_s, np.stack([x, y, theta], axis=1), np.ones(self.n, dtype=bool))
         return self.delivered
 
     @property
     def next_capture_s(self) -> float:
         """When the next frame is due, seconds (infinite for the ideal camera)."""
-        return float("inf") if self.model.period_s is None else self._next_capture_s
+        return float("inf") if self.period_s is None else self._next_capture_s
 
     def prime(self, time_s: float, x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> None:
         """Forget pending frames and fill the pipeline with frames of the present (vehicles at rest).
@@ -210,8 +211,8 @@ class MeasurementModel:
         """
         self._pending.clear()
         self.delivered = None
-        if self.model.period_s is None:
+        if self.period_s is None:
             return
         for _ in range(self.model.latency_frames + 1):
             self._take(time_s, x, y, theta)
-        self._next_capture_s = time_s + self.model.period_s
+        self._next_capture_s = time_s + self.period_s

@@ -165,6 +165,9 @@ class Simulator:
 
     def step(self, duration_s: float) -> None:
         """Advance the world by ``duration_s`` seconds in equal sub-steps no longer than ``dt_s``."""
+        if duration_s == self.dt_s and self.backend == "compiled":  # a lab loop at the physics rate
+            self._compiled_substep(duration_s)
+            return
         if not (math.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"duration_s must be a finite number of seconds >= 0; got {duration_s!r}")
         if duration_s == 0:
@@ -176,7 +179,7 @@ class Simulator:
             for _ in range(substeps):
                 self._compiled_substep(h)
             return
-        camera = measure.model.period_s is not None
+        camera = measure.period_s is not None
         for _ in range(substeps):
             due = camera and measure.next_capture_s <= self.time_s + h + 1e-12
             before = (self.time_s, self.x.copy(), self.y.copy(), self.theta.copy()) if due else None
