@@ -150,11 +150,27 @@ class FilterBank:
         nx, ny, nt = integrate_ddr(x[:, 0], x[:, 1], x[:, 2], x[:, 3], x[:, 4], dt)
         return np.stack([np.atleast_1d(nx), np.atleast_1d(ny), np.atleast_1d(nt)], axis=1)
 
+    def predicted_state(self, time_s: float, commands: Mapping[int, tuple[float, float]] | None = None,
+                        rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """What :meth:`predict` would make of the given rows (default: all), without changing the state.
+
+        Returns the states ``(x, y, theta, v, omega)`` (K, 5), metres, radians, m/s, rad/s,
+        and their covariances (K, 5, 5) at ``time_s``, with the commanded thrusts
+        ``{vid: (left, right)}`` folded in.
+        """
+        rows = np.arange(len(self.ids)) if rows is None else np.asarray(rows)
+        return self._propagate(rows, time_s, commands)
+
     def predict(self, time_s: float, commands: Mapping[int, tuple[float, float]] | None = None) -> None:
         """Advance every active filter to ``time_s``; fold in commanded thrusts ``{vid: (left, right)}``."""
         rows = np.flatnonzero(self.active)
         if rows.size == 0:
             return
+        self.x[rows], self.P[rows] = self._propagate(rows, time_s, commands)
+        self.time_s[rows] = time_s
+
+    def _propagate(self, rows: np.ndarray, time_s: float, commands) -> tuple[np.ndarray, np.ndarray]:
+        """States and covariances of ``rows`` carried to ``time_s`` along the exact arc, commands folded in."""
         c = self.config
         x, P = self.x[rows], self.P[rows]
         dt = np.clip(time_s - self.time_s[rows], 0.0, 1.0)
@@ -187,8 +203,7 @@ class FilterBank:
                     continue
                 vc, wc = thrusts_to_twist(float(cmd[0]), float(cmd[1]), c.spec)
                 x[k], P[k] = _twist_update(x[k], P[k], vc, wc, c)
-        self.x[rows], self.P[rows] = x, P
-        self.time_s[rows] = time_s
+        return x, P
 
     # -- measurement -------------------------------------------------------
     def update(self, time_s: float, measurements: Mapping[int, Sequence[float]]) -> set[int]:

@@ -142,3 +142,19 @@ def test_config_validation():
         FilterConfig(gate_chi2=0)
     with pytest.raises(ValueError, match="reacquire_after"):
         FilterConfig(reacquire_after=0)
+
+
+def test_predicted_state_is_what_predict_would_do_and_changes_nothing():
+    bank = FilterBank([4, 9])
+    for k, (x, y, t) in enumerate(_arc(0.2, 1.5, 30)):
+        bank.predict(k * DT, {4: (0.4, 0.5)})
+        bank.update(k * DT, {4: (x, y, t), 9: (x + 0.3, y, t)})
+    before = bank.x.copy(), bank.P.copy(), bank.time_s.copy()
+    t_ahead, commands = 30 * DT + 0.05, {4: (0.6, 0.3)}
+    x, P = bank.predicted_state(t_ahead, commands)
+    for now, then in zip((bank.x, bank.P, bank.time_s), before):
+        np.testing.assert_array_equal(now, then)
+    bank.predict(t_ahead, commands)
+    np.testing.assert_allclose(x, bank.x, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(P, bank.P, rtol=0, atol=1e-15)
+    assert not np.allclose(P[0], before[1][0]), "the covariance grows over the prediction"

@@ -17,7 +17,6 @@ simulator's true poses with the library's :class:`mvp.tracking.FilterBank` on th
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
@@ -130,9 +129,8 @@ class LibraryFilter:
 
     def predicted(self, t_s: float, thrusts) -> tuple[np.ndarray, np.ndarray]:
         """``(state, P)`` predicted to ``t_s`` without changing the filter."""
-        ahead = copy.deepcopy(self.bank)
-        ahead.predict(float(t_s), None if thrusts is None else {1: tuple(thrusts)})
-        return ahead.x[0].copy(), ahead.P[0].copy()
+        x, P = self.bank.predicted_state(float(t_s), None if thrusts is None else {1: tuple(thrusts)})
+        return x[0], P[0]
 
 
 @dataclass(frozen=True)
