@@ -9,38 +9,10 @@ from mvp.geometry import Pose, wrap_angle
 from mvp.sim.camera import SyntheticCamera
 from mvp.tracking import Calibration, Tracker
 from mvp.tracking.scenes import random_poses
-from mvp.vehicle import MICRO_MVP, integrate_ddr
+from mvp.vehicle import MICRO_MVP
 
 
-def _score(frames_and_tracks):
-    """Recall over visible tags, position and heading errors of the raw measurements."""
-    expected = found = 0
-    pos, head = [], []
-    for frame, track in frames_and_tracks:
-        for tag in frame.visible:
-            expected += 1
-            m = track.measurements.get(tag)
-            if m is None:
-                continue
-            found += 1
-            t = frame.truth[tag]
-            pos.append(math.hypot(m.pose.x - t.x, m.pose.y - t.y))
-            head.append(wrap_angle(m.pose.theta - t.theta))
-    return found / expected, float(np.sqrt(np.mean(np.square(pos)))), float(np.degrees(np.sqrt(np.mean(np.square(head))))), expected
-
-
-def _drive(poses, rng, dt):
-    """Move each vehicle along a random arc for dt seconds (speeds up to the vehicle's top speed)."""
-    out = {}
-    for k, p in poses.items():
-        v = rng.uniform(-1, 1) * MICRO_MVP.max_speed_m_s
-        w = rng.uniform(-2, 2)
-        x, y, t = integrate_ddr(p.x, p.y, p.theta, v, w, dt)
-        out[k] = Pose(float(x), float(y), float(t))
-    return out
-
-
-def test_fifty_vehicles_1080p_recall_and_accuracy():
+def test_fifty_vehicles_1080p_recall_and_accuracy(moving_fleet_score):
     """Recall >= 99.5 %, position RMS <= 2 mm, heading RMS <= 0.5 deg, default distortion and noise.
 
     Three random fleets of 50, each tracked over four moving frames (so both the whole-frame
@@ -50,25 +22,12 @@ def test_fifty_vehicles_1080p_recall_and_accuracy():
     assert cam.geometry.image_size == (1920, 1080)
     assert np.any(cam.geometry.dist_coeffs != 0) and cam.effects.noise_sigma > 0 and cam.effects.blur_sigma_px > 0
     cal = Calibration.from_geometry(cam.geometry, MICRO_MVP.tag_height_m)
-    rng = np.random.default_rng(5)
-    results = []
-    searched = windowed = 0
-    for scene in range(3):
-        poses = random_poses(50, seed=100 + scene, clearance_m=0.01)
-        tracker = Tracker(cal, vehicles={i: i for i in range(50)})
-        for k in range(4):
-            frame = cam.render(poses, time_s=k / 60)
-            track = tracker.process(frame)
-            searched += track.searched
-            windowed += not track.searched
-            results.append((frame, track))
-            poses = _drive(poses, rng, 1 / 60)
-    recall, pos_rms, head_rms, n = _score(results)
-    assert n >= 590  # nearly every tag is fully in view
-    assert windowed >= 6 and searched >= 3
-    assert recall >= 0.995, f"recall {recall:.4f}"
-    assert pos_rms <= 0.002, f"position RMS {pos_rms * 1000:.3f} mm"
-    assert head_rms <= 0.5, f"heading RMS {head_rms:.3f} deg"
+    s = moving_fleet_score(cam, cal, scene_seeds=(100, 101, 102), rng=np.random.default_rng(5))
+    assert s.expected >= 590  # nearly every tag is fully in view
+    assert s.windowed_frames >= 6 and s.searched_frames >= 3
+    assert s.recall >= 0.995, f"recall {s.recall:.4f}"
+    assert s.position_rms_m <= 0.002, f"position RMS {s.position_rms_m * 1000:.3f} mm"
+    assert s.heading_rms_deg <= 0.5, f"heading RMS {s.heading_rms_deg:.3f} deg"
 
 
 def test_filtered_poses_match_truth_and_vehicle_ids_are_mapped():

@@ -1,17 +1,14 @@
 """Corner refinement scaled to the marker's cells: 1280x720 accuracy against the renderer's ground truth."""
 
-import math
-
 import numpy as np
 import pytest
 
-from mvp.geometry import Pose, wrap_angle
 from mvp.sim.camera import CameraGeometry, SyntheticCamera
 from mvp.tracking import Calibration, DetectorConfig, TagDetector, Tracker
 from mvp.tracking.markers import marker_cells, refinement_window_px
 from mvp.tracking.scenes import random_poses
 from mvp.tracking.tracker import smallest_tag_side_px
-from mvp.vehicle import MICRO_MVP, integrate_ddr
+from mvp.vehicle import MICRO_MVP
 
 HD = (1280, 720)
 
@@ -87,48 +84,20 @@ def test_720p_corners_match_the_projected_truth(cam720):
     assert old_rms > 2 * rms, f"a fixed 4 px window: corner RMS {old_rms:.3f} px"
 
 
-def test_fifty_vehicles_720p_recall_and_accuracy(cam720):
+def test_fifty_vehicles_720p_recall_and_accuracy(cam720, moving_fleet_score):
     """The tracker on 1280x720 frames (search and windowed frames): the 1080p goals hold at 720p too.
 
     Recall >= 99.5 %, position RMS <= 2 mm, heading RMS <= 0.5 deg, no heading off by more than
     1.5 deg, and the fitted tag size within 2.5 % of the true one.
     """
     cal = Calibration.from_geometry(cam720.geometry, MICRO_MVP.tag_height_m)
-    rng = np.random.default_rng(8)
-    expected = found = 0
-    pos, head, size = [], [], []
-    windowed = 0
-    for scene in range(2):
-        poses = random_poses(50, seed=300 + scene, clearance_m=0.01)
-        tracker = Tracker(cal, vehicles={i: i for i in range(50)})
-        for k in range(4):
-            frame = cam720.render(poses, time_s=k / 60)
-            track = tracker.process(frame)
-            windowed += not track.searched
-            for tag in frame.visible:
-                expected += 1
-                m = track.measurements.get(tag)
-                if m is None:
-                    continue
-                found += 1
-                t = frame.truth[tag]
-                pos.append(math.hypot(m.pose.x - t.x, m.pose.y - t.y))
-                head.append(math.degrees(abs(wrap_angle(m.pose.theta - t.theta))))
-                size.append(m.size_error)
-            nxt = {}
-            for i, p in poses.items():
-                x, y, th = integrate_ddr(p.x, p.y, p.theta, rng.uniform(-1, 1) * MICRO_MVP.max_speed_m_s, rng.uniform(-2, 2), 1 / 60)
-                nxt[i] = Pose(float(x), float(y), float(th))
-            poses = nxt
-    assert expected >= 390 and windowed >= 4
-    recall = found / expected
-    pos_rms = float(np.sqrt(np.mean(np.square(pos))))
-    head_rms = float(np.sqrt(np.mean(np.square(head))))
-    assert recall >= 0.995, f"recall {recall:.4f}"
-    assert pos_rms <= 0.002, f"position RMS {pos_rms * 1000:.3f} mm"
-    assert head_rms <= 0.5, f"heading RMS {head_rms:.3f} deg"
-    assert max(head) <= 1.5, f"worst heading {max(head):.2f} deg"
-    assert abs(float(np.mean(size))) <= 0.025, f"tags measure {np.mean(size):+.2%}"
+    s = moving_fleet_score(cam720, cal, scene_seeds=(300, 301), rng=np.random.default_rng(8))
+    assert s.expected >= 390 and s.windowed_frames >= 4
+    assert s.recall >= 0.995, f"recall {s.recall:.4f}"
+    assert s.position_rms_m <= 0.002, f"position RMS {s.position_rms_m * 1000:.3f} mm"
+    assert s.heading_rms_deg <= 0.5, f"heading RMS {s.heading_rms_deg:.3f} deg"
+    assert s.worst_heading_deg <= 1.5, f"worst heading {s.worst_heading_deg:.2f} deg"
+    assert abs(s.mean_size_error) <= 0.025, f"tags measure {s.mean_size_error:+.2%}"
 
 
 def test_search_for_wanted_tags_only_and_skipped_when_nothing_is_missing():
