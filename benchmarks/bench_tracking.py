@@ -173,95 +173,95 @@ def _records(n: int, k: int):
     return rec
 
 
-def _stream_server(conn, sent) -> None:
-    """Child process: publishes on request, one run at a time, until told to stop (or left alone for a minute).
+def _bind_run(kind: str, endpoint, rec: list, template: list):
+    """Bind the PUB socket(s) of one run; returns ``send(k, start_s, period_s)`` and ``close()``.
 
-    Each request ``(kind, endpoint, n_msgs, hz)`` binds a fresh PUB socket: ``kind="ours"`` a
-    :class:`~mvp.tracking.stream.PosePublisher`, ``kind="raw"`` a plain pyzmq PUB socket sending the
-    same bytes, its send time written into the header's publish-time field. Replies ``"bound"``,
-    waits for ``"go"`` (the receiver has connected), then sends ``n_msgs`` messages of 50 vehicles
-    at ``hz`` (``sent`` holds the newest frame number sent), and replies ``"done"``.
+    ``send`` puts out frame ``k`` of a run started at ``start_s`` (``time.monotonic()``) with frames
+    ``period_s`` apart. ``kind="ours"``: a :class:`~mvp.tracking.stream.PosePublisher` on ``endpoint``;
+    ``kind="raw"``: a plain pyzmq PUB socket on ``endpoint`` sending the same bytes (``template``), the
+    frame number and the send time (frame-time field) written into the header; ``kind="pair"``: both,
+    ``endpoint = (ours, raw)``, frame ``k`` on ours, then on raw half a period later.
     """
     import zmq
 
-    from mvp.tracking.stream import PosePublisher, encode
+    from mvp.tracking.stream import PosePublisher
+
+    if kind not in ("ours", "raw", "pair"):
+        raise ValueError(f"kind must be 'ours', 'raw' or 'pair'; got {kind!r}")
+    ep_ours, ep_raw = {"ours": (endpoint, None), "raw": (None, endpoint), "pair": endpoint}[kind]
+    off = struct.calcsize("<4sHHQQ")  # the frame-time field; the frame number is the 8 bytes before it
+    pub = PosePublisher(ep_ours) if ep_ours is not None else None
+    if ep_raw is not None:
+        ctx = zmq.Context()
+        sock = ctx.socket(zmq.PUB)
+        sock.setsockopt(zmq.LINGER, 0)
+        sock.bind(ep_raw)
+
+    def send_ours(k: int) -> None:
+        pub.send_records(k, time.time(), rec[k % 4])
+
+    def send_raw(k: int) -> None:
+        msg = template[k % 4]
+        struct.pack_into("<Q", msg, off - 8, k)  # the frame number, to pair the two streams
+        struct.pack_into("<d", msg, off, time.time())  # the same bytes, with the send time
+        sock.send(msg)
+
+    if kind == "pair":
+
+        def send(k: int, start_s: float, period_s: float) -> None:
+            send_ours(k)
+            time.sleep(max(0.0, start_s + (k + 0.5) * period_s - time.monotonic()))
+            send_raw(k)
+
+    else:
+        send_one = send_ours if kind == "ours" else send_raw
+
+        def send(k: int, start_s: float, period_s: float) -> None:
+            send_one(k)
+
+    def close() -> None:
+        if pub is not None:
+            pub.close()
+        if ep_raw is not None:
+            sock.close(0)
+            ctx.term()
+
+    return send, close
+
+
+def _stream_server(conn, sent) -> None:
+    """Child process: publishes on request, one run at a time, until told to stop (or left alone for a minute).
+
+    Each request ``(kind, endpoint, n_msgs, hz)`` binds fresh PUB sockets (see :func:`_bind_run`:
+    ``"ours"``, ``"raw"`` or both interleaved, ``"pair"``). Replies ``"bound"``, waits for ``"go"``
+    (the receiver has connected), then sends ``n_msgs`` frames of 50 vehicles at ``hz`` (``sent``
+    holds the newest frame number sent), and replies ``"done"``.
+    """
+    from mvp.tracking.stream import encode
 
     rec = [_records(50, k) for k in range(4)]
     template = [bytearray(encode(0, 0.0, r)) for r in rec]
-    off = struct.calcsize("<4sHHQQ")
     while conn.poll(60):
         cmd = conn.recv()
         if cmd is None:
             return
         kind, endpoint, n_msgs, hz = cmd
-        if kind == "pair":
-            # both streams from this one process, interleaved: ours at k / hz, raw half a period later
-            pub = PosePublisher(endpoint[0])
-            ctx = zmq.Context()
-            sock = ctx.socket(zmq.PUB)
-            sock.setsockopt(zmq.LINGER, 0)
-            sock.bind(endpoint[1])
-
-            def send_pair(k, start, period):
-                pub.send_records(k, time.time(), rec[k % 4])
-                time.sleep(max(0.0, start + (k + 0.5) * period - time.monotonic()))
-                msg = template[k % 4]
-                struct.pack_into("<Q", msg, off - 8, k)  # the frame number, to pair the two streams
-                struct.pack_into("<d", msg, off, time.time())
-                sock.send(msg)
-
-            def close():
-                pub.close()
-                sock.close(0)
-                ctx.term()
-
+        send, close = _bind_run(kind, endpoint, rec, template)
+        try:
             sent.value = -1
             conn.send("bound")
             if conn.poll(10):
                 conn.recv()
-                time.sleep(0.5)
+                time.sleep(0.5)  # subscription handshake
                 period = 1.0 / hz
                 start = time.monotonic()
                 for k in range(n_msgs):
-                    send_pair(k, start, period)
+                    send(k, start, period)
                     sent.value = k
                     time.sleep(max(0.0, start + (k + 1) * period - time.monotonic()))
                 time.sleep(0.2)
+        finally:
             close()
-            conn.send("done")
-            continue
-        if kind == "ours":
-            pub = PosePublisher(endpoint)
-            send = lambda k: pub.send_records(k, time.time(), rec[k % 4])  # noqa: E731
-            close = pub.close
-        else:
-            ctx = zmq.Context()
-            sock = ctx.socket(zmq.PUB)
-            sock.setsockopt(zmq.LINGER, 0)
-            sock.bind(endpoint)
-
-            def send(k):
-                msg = template[k % 4]
-                struct.pack_into("<d", msg, off, time.time())  # the same bytes, with the send time
-                sock.send(msg)
-
-            def close():
-                sock.close(0)
-                ctx.term()
-
-        sent.value = -1
-        conn.send("bound")
-        if conn.poll(10):
-            conn.recv()
-            time.sleep(0.5)  # subscription handshake
-            period = 1.0 / hz
-            start = time.monotonic()
-            for k in range(n_msgs):
-                send(k)
-                sent.value = k
-                time.sleep(max(0.0, start + (k + 1) * period - time.monotonic()))
-            time.sleep(0.2)
-        close()
         conn.send("done")
 
 
