@@ -50,8 +50,12 @@ def widget_figure(figsize_in: tuple[float, float] = (6.0, 4.0), dpi: float = 80.
     canvas.footer_visible = False
     canvas.resizable = False
     canvas.toolbar_visible = "fade-in-fade-out" if toolbar else False
-    # ipympl learns the size when the figure itself is displayed; inside a box it must be told
-    canvas._size = (figsize_in[0] * dpi, figsize_in[1] * dpi)
+    # The browser sizes the canvas from the widget's ``_size`` state. ipympl (0.10.0) sets it when the
+    # canvas itself is displayed (``_repr_mimebundle_``), but inside a box only when the kernel answers
+    # the browser's "initialized" message by calling ``manager.resize`` with the figure's size: while a
+    # busy ``fleet.run()`` loop holds the kernel, that answer waits and the view stays 0 x 0. Making the
+    # same public call now (ipympl turns it into ``_size`` and a resize message) sizes it before any draw.
+    canvas.manager.resize(figure.bbox.width, figure.bbox.height)
     return figure, canvas
 
 

@@ -275,3 +275,17 @@ def test_runner_ends_cleanly_when_its_fleet_is_closed(fleet):
     fleet.close()
     assert runner.step() is False and not runner.running
     assert isinstance(runner.error, RuntimeError) and "closed" in str(runner.error)
+
+
+def test_widget_figure_sends_its_size_to_the_browser_before_the_first_draw():
+    """The browser sizes an ipympl canvas from the widget state's ``_size``; a figure inside a box (every
+    lab view) would otherwise wait for an idle kernel to learn it, and stay 0 x 0 during a busy run loop."""
+    from mvp.widgets import arena_figsize, widget_figure
+
+    for figsize_in, dpi in (((6.0, 4.0), 80.0), (arena_figsize(1.5, 0.9), 80.0), ((5.3, 2.7), 100.0)):
+        figure, canvas = widget_figure(figsize_in, dpi=dpi)
+        size = tuple(canvas.get_state()["_size"])   # the state synced to the browser, before any draw
+        assert size == pytest.approx((figsize_in[0] * dpi, figsize_in[1] * dpi))
+        canvas.draw()
+        renderer = canvas.get_renderer()              # the images sent have that size too
+        assert size == pytest.approx((renderer.width, renderer.height), abs=1.0)
