@@ -7,7 +7,8 @@
 - :mod:`~mvp.planning.milp`: optimal makespan, MinMaxDist and total distance by the
   time-expanded integer program (HiGHS through ``scipy.optimize.milp``);
 - :mod:`~mvp.planning.cbs`: conflict-based search, which proves the labelled total
-  distance optimal (:mod:`~mvp.planning.cbs_kernel` its compiled inner loops), and
+  distance optimal (:mod:`~mvp.planning.cbs_kernel` its compiled inner loops,
+  :mod:`~mvp.planning.cbs_cover` the weighted vertex cover of its pair heuristic), and
   :mod:`~mvp.planning.repair`, which improves a plan's total distance first;
 - :mod:`~mvp.planning.prioritized`: the fast bounded-suboptimal planner for large fleets;
 - :mod:`~mvp.planning.exhaustive`: a brute-force reference for tiny instances;

@@ -21,12 +21,36 @@ optimal multi-agent pathfinding", 2015) searches exactly:
   diagrams, MDDs) are split first, and a child whose robot finds another path of
   the same cost with fewer conflicts replaces its parent's path instead of
   branching (the "bypass" of improved CBS, Boyarski et al. 2015);
-- *heuristic*: two conflicting robots whose MDDs admit no conflict-free pair of
-  paths are *dependent*: one of them must travel farther, by at least 2 moves on a
-  bipartite grid such as the honeycomb (a robot's moves in ``T`` steps keep the
-  parity of its distance). The increment times a minimum vertex cover of the
-  dependency graph is added to the node's cost (the "DG" heuristic of CBSH,
-  Felner et al. 2018; Li et al. 2019).
+- *target reasoning*: when one robot passes the goal of another that already
+  sits on it until the end, the split is not one step at a time (the passer
+  would only come a step later, over and over) but by the sitter's length
+  (Li et al., "Pairwise symmetry reasoning for multi-agent path finding
+  search", 2021): either the sitter stands off its goal at some step from then
+  on (a length constraint, kind 2 of :func:`mvp.planning.cbs_kernel.low_level`),
+  or it stands on its goal at every step from then on (kind 3 rows) and the
+  passer may not stand there at any of them; the two children are disjoint.
+  Optionally (``start_reasoning``) the same for a robot passing the start of a
+  robot that has not left it yet: the sitter leaves its start by then (kind 4),
+  or stands on it up to then and the passer may not;
+- *heuristic*: for each pair of conflicting robots the fewest extra moves they
+  need together to avoid each other under their constraints (a two-robot
+  search, :func:`mvp.planning.cbs_kernel.pair_excess`, remembered per pair of
+  constraint sets); a minimum edge-weighted vertex cover of these weights (in
+  increments of 2 moves on a bipartite grid such as the honeycomb, where a
+  robot's moves in ``T`` steps keep the parity of its distance) is added to the
+  node's cost (the "WDG" heuristic, Li et al., "Improved heuristics for
+  multi-agent path finding with conflict-based search", 2019; for a robot
+  under a length or departure constraint the pair search relaxes it, so the
+  weight can only be smaller; pairs needing more than ``pair_cap_moves``
+  count as needing one increment more);
+- *order*: nodes by cost plus heuristic, then fewest conflicts, then the newest
+  first (depth-first along a plateau of equal cost);
+- *dives*: every other node goes to a randomised depth-first search from the
+  root that keeps only nodes within the current lower bound and restarts every
+  ``dive_nodes`` nodes; a conflict-free plan it meets costs no more than the
+  lower bound, so it is optimal. At 31 % density most of the search is spent on
+  a plateau of equal bounds where finding a plan is a matter of luck, which
+  restarts cut short (heavy-tailed search, Gomes et al. 1998).
 
 Every split keeps each conflict-free plan in one of the two children and the
 heuristic never overestimates, so the first conflict-free node taken off the
@@ -45,6 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import cbs_kernel as kern
+from .cbs_cover import weighted_cover
 from .hexgrid import HexGrid
 from .problem import Problem
 
@@ -69,6 +94,8 @@ class CbsResult:
         total moves than ``upper`` (without ``upper``: there is no plan).
     nodes : int
         High-level nodes expanded.
+    symmetry_splits : int
+        Of those, the nodes split by target (or start) reasoning.
     """
 
     paths: np.ndarray | None
@@ -76,6 +103,7 @@ class CbsResult:
     lower_bound: int
     exhausted: bool
     nodes: int
+    symmetry_splits: int = 0
 
 
 class _Tables:
@@ -115,25 +143,10 @@ def _cons_array(cons: tuple) -> np.ndarray:
     return np.array(cons, dtype=np.int64).reshape(-1, 3)
 
 
-def _min_vertex_cover(edges: set) -> int:
-    """Size of a minimum vertex cover of a small graph (exact branching)."""
-    if not edges:
-        return 0
-    deg: dict = {}
-    for a, b in edges:
-        deg[a] = deg.get(a, 0) + 1
-        deg[b] = deg.get(b, 0) + 1
-    v = max(deg, key=deg.get)
-    if deg[v] == 1:      # a matching: every edge needs its own vertex
-        return len(edges)
-    nb = {b if a == v else a for a, b in edges if v in (a, b)}
-    take_v = 1 + _min_vertex_cover({e for e in edges if v not in e})
-    take_nb = len(nb) + _min_vertex_cover({e for e in edges if not (e[0] in nb or e[1] in nb)})
-    return min(take_v, take_nb)
-
-
 def cbs_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float = 10.0,
-                       upper: int | None = None, max_nodes: int = 1_000_000) -> CbsResult:
+                       upper: int | None = None, max_nodes: int = 1_000_000,
+                       pair_cap_moves: int = 2, target_reasoning: bool = True,
+                       start_reasoning: bool = False, dive_nodes: int = 100) -> CbsResult:
     """Minimum total moves of ``problem`` (labelled) among plans of exactly ``horizon_steps`` steps, by CBS.
 
     Parameters
@@ -149,6 +162,19 @@ def cbs_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
         beat it are dropped (then ``exhausted`` proves that plan optimal).
     max_nodes : int
         High-level expansion budget.
+    pair_cap_moves : int
+        Largest extra cost of a pair of robots the heuristic works out exactly,
+        moves (>= 0; a pair needing more counts as needing this much plus one).
+    target_reasoning : bool
+        Split a conflict of a robot passing the goal of a robot that sits on it
+        to the end by the sitter's length instead of one step at a time (see above).
+    start_reasoning : bool
+        The same for a robot passing the start of a robot that has not left it
+        yet (split by the sitter's departure).
+
+    dive_nodes : int
+        Nodes of each randomised depth-first dive for a plan meeting the lower
+        bound, between restarts (every other node goes to the dives; 0: none).
 
     Returns
     -------
@@ -160,6 +186,10 @@ def cbs_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
         raise ValueError(f"horizon_steps must be an integer >= 1; got {horizon_steps!r}")
     if not time_limit_s > 0:
         raise ValueError(f"time_limit_s must be > 0 seconds; got {time_limit_s!r}")
+    if not (isinstance(pair_cap_moves, (int, np.integer)) and pair_cap_moves >= 0):
+        raise ValueError(f"pair_cap_moves must be an integer >= 0; got {pair_cap_moves!r}")
+    if not (isinstance(dive_nodes, (int, np.integer)) and dive_nodes >= 0):
+        raise ValueError(f"dive_nodes must be an integer >= 0; got {dive_nodes!r}")
     t0 = time.perf_counter()
     T = int(horizon_steps)
     tab = _Tables(problem.grid)
@@ -167,7 +197,9 @@ def cbs_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
     starts = [int(s) for s in problem.starts]
     goals = [int(x) for x in problem.goals]
     no_cons = np.zeros((0, 3), dtype=np.int64)
-    memo_dep: dict = {}
+    memo_pair: dict = {}
+    memo_cover: dict = {}
+    cap = int(pair_cap_moves)
 
     def plan_one(i: int, cons: tuple, paths: np.ndarray | None):
         others = np.delete(paths, i, axis=0) if paths is not None else np.zeros((0, T + 1), dtype=np.int64)
@@ -178,22 +210,32 @@ def cbs_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
         width = np.count_nonzero(fwd + back == moves, axis=1)
         return path, _Mdd(cons, int(moves), fwd, back, width)
 
-    def dep(i: int, a: _Mdd, j: int, b: _Mdd) -> bool:
+    def weight(i: int, a: _Mdd, j: int, b: _Mdd) -> int:
+        """Extra moves robots i and j need together, in increments (at least ``pair_cap_moves`` when capped)."""
         key = (i, a.cons, j, b.cons)
-        hit = memo_dep.get(key)
+        hit = memo_pair.get(key)
         if hit is None:
-            hit = bool(kern.dependent(tab.nbr, tab.arc_of, T, starts[i], goals[i], a.fwd, a.back, a.moves,
-                                      _cons_array(a.cons) if a.cons else no_cons, starts[j], goals[j], b.fwd,
-                                      b.back, b.moves, _cons_array(b.cons) if b.cons else no_cons))
-            memo_dep[key] = hit
+            ci = _cons_array(a.cons) if a.cons else no_cons
+            cj = _cons_array(b.cons) if b.cons else no_cons
+            args = (tab.nbr, tab.arc_of, T, starts[i], goals[i], a.fwd, a.back, a.moves, ci,
+                    starts[j], goals[j], b.fwd, b.back, b.moves, cj)
+            extra = int(kern.pair_excess(*args, 0))
+            if extra > 0:
+                extra = int(kern.pair_excess(*args, cap))
+            hit = -(-extra // tab.increment)
+            memo_pair[key] = hit
         return hit
 
     def evaluate(paths: np.ndarray, mdds: list):
-        """Conflicts and the heuristic: increment x minimum vertex cover of the dependent conflicting pairs."""
+        """Conflicts and the heuristic: a weighted vertex cover of the conflicting pairs' extra moves."""
         conf = kern.find_conflicts_flat(paths, tab.m, tab.arc_of)
         pairs = {(int(r[2]), int(r[3])) for r in conf}
-        edges = {(i, j) for i, j in pairs if dep(i, mdds[i], j, mdds[j])}
-        return conf, tab.increment * _min_vertex_cover(edges)
+        edges = {}
+        for i, j in pairs:
+            w = weight(i, mdds[i], j, mdds[j])
+            if w > 0:
+                edges[(i, j)] = w
+        return conf, tab.increment * weighted_cover(edges, memo_cover)
 
     paths = np.zeros((n, T + 1), dtype=np.int64)
     mdds: list = []
@@ -205,41 +247,64 @@ def cbs_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
         mdds.append(mdd)
     for i in range(n):   # re-plan each against the others: same cost, fewer conflicts
         paths[i], _ = plan_one(i, (), paths)
-    counter = itertools.count()
-    g = sum(a.moves for a in mdds)
-    conf, h = evaluate(paths, mdds)
-    open_: list = [(g + h, len(conf), next(counter), g, paths, mdds, conf)]
-    expanded = 0
-    while open_:
-        f, _, _, g, paths, mdds, conf = heapq.heappop(open_)
-        if upper is not None and f >= upper:
-            return CbsResult(None, False, int(upper), True, expanded)
-        if len(conf) == 0:
-            return CbsResult(paths, True, int(g), False, expanded)
-        if expanded >= max_nodes or time.perf_counter() - t0 > time_limit_s:
-            return CbsResult(None, False, int(f), False, expanded)
-        expanded += 1
-        # the conflict to split: cardinal first (both robots' MDDs are one node wide there), then earliest
-        best, best_key = None, None
+    stats = {"symmetry": 0}
+
+    def expand(f: int, g: int, paths: np.ndarray, mdds: list, conf: np.ndarray, rng=None) -> list:
+        """Children ``(f, conflicts, g, paths, mdds, conf)`` of a node (one when a bypass replaces it).
+
+        The conflict to split: cardinal first (both robots' MDDs are one node wide
+        there), then a robot passing another that sits on its goal to the end or on
+        its start since step 0 (a symmetry), then earliest; with ``rng``, any of
+        the first class at random and the children in random order.
+        """
+        best, best_key, best_sym, ties = None, None, None, 0
         for r in conf:
             kind, t, i, j = int(r[0]), int(r[1]), int(r[2]), int(r[3])
+            sym = None
             if kind == 0:
                 ci, cj = mdds[i].width[t] == 1, mdds[j].width[t] == 1
+                v = int(r[4])
+                if target_reasoning or start_reasoning:
+                    for who in (i, j):
+                        if target_reasoning and goals[who] == v and t < T and bool(np.all(paths[who, t:] == v)):
+                            sym = ("target", who)
+                        elif start_reasoning and starts[who] == v and t >= 1 and bool(np.all(paths[who, :t + 1] == v)):
+                            sym = sym or ("start", who)
             else:
                 ci = mdds[i].width[t] == 1 and mdds[i].width[t + 1] == 1
                 cj = mdds[j].width[t] == 1 and mdds[j].width[t + 1] == 1
-            key = (-(int(ci) + int(cj)), t)
+            key = (-(int(ci) + int(cj)), -int(sym is not None), t if rng is None else 0)
             if best_key is None or key < best_key:
-                best, best_key = r, key
+                best, best_key, best_sym, ties = r, key, sym, 1
+            elif rng is not None and key == best_key:
+                ties += 1
+                if rng.random() * ties < 1:   # a uniform choice among the ties, one pass
+                    best, best_sym = r, sym
         kind, t, i, j = int(best[0]), int(best[1]), int(best[2]), int(best[3])
+        # children: (robot, its added constraints, optional (second robot, its added constraints))
+        splits: list = []
+        if best_sym is not None:
+            what, sitter = best_sym
+            passer = j if sitter == i else i
+            v = int(best[4])
+            span = range(t, T + 1) if what == "target" else range(1, t + 1)
+            # the sitter either leaves the node within the span (a length / departure constraint), or
+            # stays on it throughout and no one else may stand there then: every plan is in one child
+            splits.append((sitter, ((2, t, 0),) if what == "target" else ((4, t, 0),), None))
+            splits.append((passer, tuple((0, tt, v) for tt in span), (sitter, tuple((3, tt, v) for tt in span))))
+            stats["symmetry"] += 1
+        else:
+            for who in (i, j):
+                if kind == 0:
+                    splits.append((who, ((0, t, int(best[4])),), None))
+                else:
+                    splits.append((who, ((1, t, int(tab.arc_of[paths[who, t], paths[who, t + 1]])),), None))
+        if rng is not None and rng.random() < 0.5:
+            splits.reverse()
         children = []
-        bypass = None
-        for who in (i, j):
-            if kind == 0:
-                con = (0, t, int(best[4]))
-            else:
-                con = (1, t, int(tab.arc_of[paths[who, t], paths[who, t + 1]]))
-            cons = mdds[who].cons + (con,)
+        for who, new_cons, second in splits:
+            have = set(mdds[who].cons)
+            cons = mdds[who].cons + tuple(c for c in new_cons if c not in have)
             path, mdd = plan_one(who, cons, paths)
             if path is None:
                 continue
@@ -248,19 +313,66 @@ def cbs_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
             if mdd.moves == mdds[who].moves:
                 child_conf = kern.find_conflicts_flat(child_paths, tab.m, tab.arc_of)
                 if len(child_conf) < len(conf):
-                    bypass = child_paths   # the parent takes this path: it meets the parent's constraints too
-                    break
+                    # the parent takes this path (a bypass): it meets the parent's constraints too
+                    conf2, h2 = evaluate(child_paths, mdds)
+                    return [(max(g + h2, f), len(conf2), g, child_paths, mdds, conf2)]
             child_mdds = list(mdds)
             child_mdds[who] = mdd
             cg = g - mdds[who].moves + mdd.moves
+            if second is not None:
+                other, more = second
+                have = set(mdds[other].cons)
+                cons2 = mdds[other].cons + tuple(c for c in more if c not in have)
+                path2, mdd2 = plan_one(other, cons2, child_paths)
+                if path2 is None:
+                    continue
+                child_paths[other] = path2
+                child_mdds[other] = mdd2
+                cg += mdd2.moves - mdds[other].moves
             child_conf, ch = evaluate(child_paths, child_mdds)
-            cf = max(cg + ch, f)
-            if upper is None or cf < upper:
-                children.append((cf, len(child_conf), next(counter), cg, child_paths, child_mdds, child_conf))
-        if bypass is not None:
-            conf2, h2 = evaluate(bypass, mdds)
-            heapq.heappush(open_, (max(g + h2, f), len(conf2), next(counter), g, bypass, mdds, conf2))
+            children.append((max(cg + ch, f), len(child_conf), cg, child_paths, child_mdds, child_conf))
+        return children
+
+    def done(paths, optimal, bound, exhausted):
+        return CbsResult(paths, optimal, int(bound), exhausted, expanded, stats["symmetry"])
+
+    counter = itertools.count()   # pushed as -next(counter): among equal keys the newest node first
+    g = sum(a.moves for a in mdds)
+    conf, h = evaluate(paths, mdds)
+    root = (g + h, len(conf), g, paths, mdds, conf)
+    open_: list = [(g + h, len(conf), -next(counter), root)]
+    expanded = 0
+    # a randomised depth-first dive for a conflict-free plan whose cost meets the lower bound (then it is
+    # optimal), restarted from the root every ``dive_nodes`` nodes, alternating with the best-first search
+    rng = np.random.default_rng(0)
+    dive: list = []
+    dive_left = 0
+    while open_:
+        f = open_[0][0]
+        if upper is not None and f >= upper:
+            return done(None, False, upper, True)
+        if expanded >= max_nodes or time.perf_counter() - t0 > time_limit_s:
+            return done(None, False, f, False)
+        if dive_nodes > 0 and expanded % 2 == 1:
+            if not dive or dive_left <= 0:
+                dive, dive_left = [root], dive_nodes
+            node = dive.pop()
+            dive_left -= 1
+            if node[0] > f:
+                continue
+            if len(node[5]) == 0:
+                return done(node[3], True, node[2], False)
+            expanded += 1
+            kids = [c for c in expand(node[0], node[2], node[3], node[4], node[5], rng) if c[0] <= f]
+            kids.sort(key=lambda c: -c[1])   # the fewest conflicts on top
+            dive.extend(kids)
             continue
-        for c in children:
-            heapq.heappush(open_, c)
-    return CbsResult(None, False, int(upper) if upper is not None else 0, True, expanded)
+        node = heapq.heappop(open_)[3]
+        f, _, g, paths, mdds, conf = node
+        if len(conf) == 0:
+            return done(paths, True, g, False)
+        expanded += 1
+        for c in expand(f, g, paths, mdds, conf):
+            if upper is None or c[0] < upper:
+                heapq.heappush(open_, (c[0], c[1], -next(counter), c))
+    return done(None, False, upper if upper is not None else 0, True)

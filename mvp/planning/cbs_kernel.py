@@ -5,9 +5,9 @@
   forward / backward move counts that define its multi-valued decision diagram
   (MDD: every (step, node) on some fewest-moves path);
 - :func:`find_conflicts_flat`: every vertex and swap conflict of a joint plan;
-- :func:`dependent`: whether two robots' MDDs admit no conflict-free pair of
-  paths (then at least one of them must travel farther: the pairwise
-  dependency behind the search's admissible heuristic).
+- :func:`pair_excess`: the fewest extra moves two robots need, under their
+  constraints, to reach their goals without conflict between them (the edge
+  weights of the search's admissible heuristic).
 
 All arrays are int64 / bool; nodes ``0..m-1`` with ``m`` a sentinel in the padded
 neighbour table ``nbr (m, deg)``; ``arc_in[v, k]`` is the arc ``nbr[v, k] -> v`` and
@@ -18,41 +18,55 @@ from __future__ import annotations
 
 import numpy as np
 
-try:  # numba is a dependency; without it these run as (slow) plain Python
-    import numba
+from ..compiled import jit
 
-    def _jit(function):
-        return numba.njit(cache=True, nogil=True)(function)
-except ImportError:  # pragma: no cover - only where numba is missing
-    def _jit(function):
-        return function
-
-__all__ = ["INF", "K", "low_level", "find_conflicts_flat", "dependent", "warm_up"]
+__all__ = ["INF", "K", "low_level", "find_conflicts_flat", "pair_excess", "warm_up"]
 
 INF = np.int64(1) << 58
 K = np.int64(1) << 20   # one move outweighs any number of conflicts
 
 
-@_jit
+@jit
 def low_level(nbr, arc_in, arc_out, start, goal, T, cons, others, arc_of):
     """Fewest-moves path from ``start`` to ``goal`` in exactly ``T`` steps; fewest conflicts among those.
 
     ``cons (c, 3)``: rows ``(kind, t, a)``, kind 0 forbids node ``a`` at step ``t``,
-    kind 1 forbids arc ``a`` from step ``t`` to ``t + 1``. ``others (k, T+1)``: the
-    other robots' paths (conflicts with them are counted). Returns
-    ``(path (T+1,), moves, fwd (T+1, m), back (T+1, m))`` with ``moves = -1`` when
-    no path exists; ``fwd`` / ``back`` are the fewest moves from the start to
-    (t, v) / from (t, v) to the goal at ``T`` (``INF`` where impossible).
+    kind 1 forbids arc ``a`` from step ``t`` to ``t + 1``, kind 2 demands that the
+    robot stand off its goal at some step ``>= t`` (it may not sit on its goal
+    from step ``t`` to ``T``: a length constraint of target reasoning; ``a`` is
+    unused), kind 3 demands that it stand on node ``a`` at step ``t``, kind 4 that
+    it stand off its start at some step in ``1..t`` (``a`` unused).
+    ``others (k, T+1)``: the other robots' paths (conflicts with them are
+    counted). Returns ``(path (T+1,), moves, fwd (T+1, m), back (T+1, m))`` with
+    ``moves = -1`` when no path exists; ``fwd`` / ``back`` are the fewest moves
+    from the start to (t, v) / from (t, v) to the goal at ``T`` under the node and
+    arc constraints (``INF`` where impossible; the length constraint is left out
+    of ``back`` and the departure one out of ``fwd`` before its step, so
+    ``fwd + back`` never overestimates a constrained path).
     """
     m, deg = nbr.shape
     na = arc_of[m, m]
     vforb = np.zeros((T + 1, m), dtype=np.bool_)
     eforb = np.zeros((T, na + 1), dtype=np.bool_)
+    leave = -1   # the robot must stand off its goal at some step >= leave (-1: no such demand)
+    depart = T + 1   # ... and off its start at some step in 1..depart (T + 1: no such demand)
     for r in range(cons.shape[0]):
-        if cons[r, 0] == 0:
+        kind = cons[r, 0]
+        if kind == 0:
             vforb[cons[r, 1], cons[r, 2]] = True
-        else:
+        elif kind == 1:
             eforb[cons[r, 1], cons[r, 2]] = True
+        elif kind == 2:
+            if cons[r, 1] > leave:
+                leave = cons[r, 1]
+        elif kind == 3:
+            for v in range(m):
+                if v != cons[r, 2]:
+                    vforb[cons[r, 1], v] = True
+        elif cons[r, 1] < depart:
+            depart = cons[r, 1]
+    if depart < 1:
+        depart = 0   # off the start at no step in 1..0: no path
     occ = np.zeros((T + 1, m), dtype=np.int64)
     cross = np.zeros((T, na + 1), dtype=np.int64)
     for k in range(others.shape[0]):
@@ -65,10 +79,30 @@ def low_level(nbr, arc_in, arc_out, start, goal, T, cons, others, arc_of):
     path = np.zeros(T + 1, dtype=np.int64)
     fwd = np.full((T + 1, m), INF, dtype=np.int64)
     back = np.full((T + 1, m), INF, dtype=np.int64)
-    if vforb[0, start]:
+    if vforb[0, start] or depart == 0:
         return path, np.int64(-1), fwd, back
     cost[0, start] = 0
+    # with a departure demand: the best way onto the start at steps 1..depart having left it (ret, its choice)
+    ret = np.full(T + 1, INF, dtype=np.int64)
+    ret_choice = np.zeros(T + 1, dtype=np.int64)
     for t in range(T):
+        if t + 1 <= depart <= T and not vforb[t + 1, start]:
+            best = ret[t]
+            arg = 0
+            for k in range(deg):
+                u = nbr[start, k]
+                if u == m:
+                    break
+                cu = cost[t, u]
+                if cu >= INF or eforb[t, arc_in[start, k]]:
+                    continue
+                c = cu + K + cross[t, arc_out[start, k]]
+                if c < best:
+                    best = c
+                    arg = k + 1
+            if best < INF:
+                ret[t + 1] = best + occ[t + 1, start]
+                ret_choice[t + 1] = arg
         for v in range(m):
             if vforb[t + 1, v]:
                 continue
@@ -88,16 +122,52 @@ def low_level(nbr, arc_in, arc_out, start, goal, T, cons, others, arc_of):
             if best < INF:
                 cost[t + 1, v] = best + occ[t + 1, v]
                 choice[t + 1, v] = arg
-    if cost[T, goal] >= INF:
+        if t + 1 == depart:
+            cost[t + 1, start] = ret[t + 1]   # never having left the start is out from here on
+    final = cost[T, goal]
+    top = T   # backtrack the forward choices from (top, from_v)
+    from_v = goal
+    if leave >= 0:
+        # the last step off the goal is some s >= leave: a forward path to a neighbour u at s, then u -> goal
+        # and the goal from s + 1 to T
+        final = INF
+        if leave < T:
+            tail = np.int64(0)   # conflicts on the goal from s + 1 to T
+            for s in range(T - 1, leave - 1, -1):
+                if vforb[s + 1, goal]:
+                    break
+                tail += occ[s + 1, goal]
+                for k in range(deg):
+                    u = nbr[goal, k]
+                    if u == m:
+                        break
+                    if cost[s, u] >= INF or eforb[s, arc_in[goal, k]]:
+                        continue
+                    c = cost[s, u] + K + cross[s, arc_out[goal, k]] + tail
+                    if c < final:
+                        final = c
+                        top = s
+                        from_v = u
+    if final >= INF:
         return path, np.int64(-1), fwd, back
-    v = goal
-    for t in range(T, 0, -1):
+    for t in range(top + 1, T + 1):
+        path[t] = goal
+    v = from_v
+    returned = False   # on the start at a step <= depart after having left it: follow ret_choice
+    for t in range(top, 0, -1):
         path[t] = v
-        a = choice[t, v]
+        if v == start and t == depart:
+            returned = True
+        if returned and v == start and t <= depart:
+            a = ret_choice[t]
+            if a > 0:
+                returned = False
+        else:
+            a = choice[t, v]
         if a > 0:
             v = nbr[v, a - 1]
     path[0] = v
-    moves = cost[T, goal] // K
+    moves = final // K
     for t in range(T + 1):
         for v in range(m):
             if cost[t, v] < INF:
@@ -122,7 +192,7 @@ def low_level(nbr, arc_in, arc_out, start, goal, T, cons, others, arc_of):
     return path, moves, fwd, back
 
 
-@_jit
+@jit
 def find_conflicts_flat(paths, m, arc_of):
     """Rows ``(kind, t, i, j, a)``: kind 0 robots ``i < j`` on node ``a`` at step ``t``; kind 1 robot ``i``
     crossing arc ``a`` from step ``t`` while ``j`` crosses it the other way.
@@ -179,87 +249,116 @@ def find_conflicts_flat(paths, m, arc_of):
     return out[:cnt]
 
 
-@_jit
-def _forbidden(cons, t, arc):
+@jit
+def _arc_table(cons, T, na):
+    """``eforb (T, na + 1)``: True where a row of ``cons`` forbids the arc from that step."""
+    eforb = np.zeros((T, na + 1), dtype=np.bool_)
     for r in range(cons.shape[0]):
-        if cons[r, 0] == 1 and cons[r, 1] == t and cons[r, 2] == arc:
-            return True
-    return False
+        if cons[r, 0] == 1:
+            eforb[cons[r, 1], cons[r, 2]] = True
+    return eforb
 
 
-@_jit
-def dependent(nbr, arc_of, T, si, gi, fi, bi, ci, cons_i, sj, gj, fj, bj, cj, cons_j):
-    """True when robots i and j cannot both take a fewest-moves path (costs ``ci``, ``cj``) without conflict.
+@jit
+def _options(nbr, arc_of, t, a, f, b, limit, eforb, out_v, out_d):
+    """Where a robot at node ``a`` at step ``t`` may be at ``t + 1`` on a path of at most ``limit`` moves.
 
-    ``fi, bi`` / ``fj, bj``: forward and backward move counts of :func:`low_level`
-    (they carry each robot's node constraints); ``cons_i``, ``cons_j`` its arc
-    constraints as in :func:`low_level`. Breadth-first over joint (node_i, node_j)
-    states of the two MDDs, step by step.
+    ``f``, ``b``: its forward / backward move counts (INF at forbidden or hopeless
+    nodes); ``eforb`` its forbidden arcs. Fills ``out_v`` (nodes) and ``out_d``
+    (0 = wait, 1 = move); returns how many.
     """
     m, deg = nbr.shape
-    cur_a = np.zeros(m * m, dtype=np.int64)
-    cur_b = np.zeros(m * m, dtype=np.int64)
-    nxt_a = np.zeros(m * m, dtype=np.int64)
-    nxt_b = np.zeros(m * m, dtype=np.int64)
-    seen = np.full(m * m, -1, dtype=np.int64)
+    k = 0
+    if f[t + 1, a] < INF and b[t + 1, a] < INF and f[t, a] + b[t + 1, a] <= limit:
+        out_v[k] = a
+        out_d[k] = 0
+        k += 1
+    for q in range(deg):
+        u = nbr[a, q]
+        if u == m:
+            break
+        if f[t + 1, u] >= INF or b[t + 1, u] >= INF or eforb[t, arc_of[a, u]]:
+            continue
+        if f[t, a] + 1 + b[t + 1, u] <= limit:
+            out_v[k] = u
+            out_d[k] = 1
+            k += 1
+    return k
+
+
+@jit
+def pair_excess(nbr, arc_of, T, si, gi, fi, bi, ci, cons_i, sj, gj, fj, bj, cj, cons_j, cap):
+    """Fewest extra moves (over ``ci + cj``) two robots need to reach their goals in ``T`` steps without conflict.
+
+    Exact for the two robots under their own constraints, ignoring everyone else:
+    a dynamic programme over joint (node_i, node_j) states step by step, keeping
+    only states from which the pair can still finish within ``ci + cj + cap``
+    moves (its forward cost so far plus both backward counts). ``fi, bi`` /
+    ``fj, bj``: forward and backward move counts of :func:`low_level` (they carry
+    each robot's node constraints); ``cons_i``, ``cons_j`` their constraints as in
+    :func:`low_level` (the arc rows are read here). Returns the extra moves, or
+    ``cap + 1`` when more than ``cap`` are needed (or the pair cannot finish).
+    """
+    m, deg = nbr.shape
+    na = arc_of[m, m]
     if si == sj:
-        return True
-    cur_a[0] = si
-    cur_b[0] = sj
+        return cap + 1
+    ei = _arc_table(cons_i, T, na)
+    ej = _arc_table(cons_j, T, na)
+    bound = ci + cj + cap
+    gcur = np.full(m * m, INF, dtype=np.int64)
+    gnxt = np.full(m * m, INF, dtype=np.int64)
+    cur = np.zeros(m * m, dtype=np.int64)
+    nxt = np.zeros(m * m, dtype=np.int64)
+    va = np.zeros(deg + 1, dtype=np.int64)
+    da = np.zeros(deg + 1, dtype=np.int64)
+    vb = np.zeros(deg + 1, dtype=np.int64)
+    db = np.zeros(deg + 1, dtype=np.int64)
+    gcur[si * m + sj] = 0
+    cur[0] = si * m + sj
     nc = 1
-    opts_a = np.zeros(deg + 1, dtype=np.int64)
-    opts_b = np.zeros(deg + 1, dtype=np.int64)
     for t in range(T):
         nn = 0
         for s in range(nc):
-            a = cur_a[s]
-            b = cur_b[s]
-            # successors of a in i's MDD
-            ka = 0
-            if fi[t, a] + bi[t + 1, a] == ci:
-                opts_a[ka] = a
-                ka += 1
-            for k in range(deg):
-                u = nbr[a, k]
-                if u == m:
-                    break
-                if fi[t, a] + 1 + bi[t + 1, u] == ci and not _forbidden(cons_i, t, arc_of[a, u]):
-                    opts_a[ka] = u
-                    ka += 1
-            kb = 0
-            if fj[t, b] + bj[t + 1, b] == cj:
-                opts_b[kb] = b
-                kb += 1
-            for k in range(deg):
-                u = nbr[b, k]
-                if u == m:
-                    break
-                if fj[t, b] + 1 + bj[t + 1, u] == cj and not _forbidden(cons_j, t, arc_of[b, u]):
-                    opts_b[kb] = u
-                    kb += 1
+            key = cur[s]
+            g = gcur[key]
+            a = key // m
+            b = key - a * m
+            # each robot alone may use at most the slack the other leaves it
+            ka = _options(nbr, arc_of, t, a, fi, bi, ci + cap, ei, va, da)
+            if ka == 0:
+                continue
+            kb = _options(nbr, arc_of, t, b, fj, bj, cj + cap, ej, vb, db)
             for x in range(ka):
-                a2 = opts_a[x]
+                a2 = va[x]
                 for y in range(kb):
-                    b2 = opts_b[y]
+                    b2 = vb[y]
                     if a2 == b2 or (a2 == b and b2 == a):
                         continue
-                    key = a2 * m + b2
-                    if seen[key] == t:
+                    g2 = g + da[x] + db[y]
+                    if g2 + bi[t + 1, a2] + bj[t + 1, b2] > bound:
                         continue
-                    seen[key] = t
-                    nxt_a[nn] = a2
-                    nxt_b[nn] = b2
-                    nn += 1
+                    k2 = a2 * m + b2
+                    if gnxt[k2] >= INF:
+                        nxt[nn] = k2
+                        nn += 1
+                        gnxt[k2] = g2
+                    elif g2 < gnxt[k2]:
+                        gnxt[k2] = g2
+        for s in range(nc):
+            gcur[cur[s]] = INF
         if nn == 0:
-            return True
+            return cap + 1
         for s in range(nn):
-            cur_a[s] = nxt_a[s]
-            cur_b[s] = nxt_b[s]
+            k2 = nxt[s]
+            cur[s] = k2
+            gcur[k2] = gnxt[k2]
+            gnxt[k2] = INF
         nc = nn
-    for s in range(nc):
-        if cur_a[s] == gi and cur_b[s] == gj:
-            return False
-    return True
+    best = gcur[gi * m + gj]
+    if best >= INF:
+        return cap + 1
+    return best - ci - cj
 
 
 def warm_up() -> None:
@@ -277,4 +376,4 @@ def warm_up() -> None:
     others = np.zeros((0, 2), dtype=np.int64)
     path, moves, fwd, back = low_level(nbr, arc_in, arc_out, 0, 1, 1, cons, others, arc_of)
     find_conflicts_flat(np.array([[0, 1], [1, 0]], dtype=np.int64), 2, arc_of)
-    dependent(nbr, arc_of, 1, 0, 1, fwd, back, moves, cons, 1, 0, fwd, back, moves, cons)
+    pair_excess(nbr, arc_of, 1, 0, 1, fwd, back, moves, cons, 1, 0, fwd, back, moves, cons, 2)
