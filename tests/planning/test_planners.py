@@ -105,7 +105,9 @@ def test_time_limit_returns_best_plan_or_timed_out():
     rng = np.random.default_rng(0)
     problem = Problem(grid, rng.permutation(grid.num_nodes)[:20], rng.permutation(grid.num_nodes)[:20])
     lines = []
-    plan = plan_optimal(problem, "total_distance", MilpOptions(time_limit_s=0.5), progress=lines.append)
+    # 1 ms: spent before the search starts (the prioritized plan alone takes longer), so the
+    # answer does not depend on how fast this machine or the search is
+    plan = plan_optimal(problem, "total_distance", MilpOptions(time_limit_s=1e-3), progress=lines.append)
     _assert_valid(problem, plan)
     assert plan.status == "feasible" and 0 < plan.gap < 1
     assert any("prioritized plan" in line for line in lines)
