@@ -40,6 +40,9 @@ class Recorder:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", encoding="utf-8")
+        self._writing = False  # a row is being written (see _write)
+        self._deferred: list[str] = []
+        self._close_deferred = False
         header = {
             "format": FORMAT,
             "version": VERSION,
@@ -52,8 +55,29 @@ class Recorder:
         self._write(header)
 
     def _write(self, obj) -> None:
-        self._file.write(json.dumps(obj, separators=(",", ":")) + "\n")
+        text = json.dumps(obj, separators=(",", ":")) + "\n"
+        if self._writing:
+            # Ctrl-C or SIGTERM arrived while a row was being written, and the signal handler's
+            # stop (a stop row, then close) runs inside that write: the file's buffer would refuse
+            # the nested call, so the stop row follows the interrupted one instead
+            self._deferred.append(text)
+            return
+        self._writing = True
+        try:
+            self._file.write(text)
+            self._file.flush()
+        finally:
+            self._writing = False
+            if self._deferred or self._close_deferred:
+                self._finish_deferred()
+
+    def _finish_deferred(self) -> None:
+        deferred, self._deferred = self._deferred, []
+        for text in deferred:
+            self._file.write(text)
         self._file.flush()
+        if self._close_deferred:
+            self._file.close()
 
     def write(self, fleet: Fleet, stopped: bool = False) -> None:
         """Append one tick: time, commands, measured poses (in ``fleet.ids`` order), true poses."""
@@ -72,8 +96,11 @@ class Recorder:
         self._write(line)
 
     def close(self) -> None:
-        """Close the file (idempotent)."""
-        self._file.close()
+        """Close the file (idempotent; inside an interrupted write, once that write is done)."""
+        if self._writing:
+            self._close_deferred = True
+        else:
+            self._file.close()
 
 
 @dataclass(frozen=True)

@@ -65,3 +65,63 @@ def test_truncated_last_line_is_tolerated_but_garbage_is_not(tmp_path):
         load_recording(path)
     with pytest.raises(FileNotFoundError):
         load_recording(tmp_path / "nope.jsonl")
+
+
+class _SignalInsideFlush:
+    """A file that, like Python's buffered writer, refuses a call made while another is running,
+    and whose ``flush`` number ``at`` runs ``handler`` first, as a signal handler would."""
+
+    def __init__(self, path, handler, at):
+        self._file, self._handler, self._at, self._flushes, self._busy = open(path, "w"), handler, at, 0, False
+        self.closed = False
+
+    def _enter(self):
+        if self._busy:
+            raise RuntimeError("reentrant call inside <_io.BufferedWriter>")
+        self._busy = True
+
+    def write(self, text):
+        self._enter()
+        try:
+            self._file.write(text)
+        finally:
+            self._busy = False
+
+    def flush(self):
+        self._enter()
+        try:
+            self._flushes += 1
+            if self._flushes == self._at:
+                self._handler()
+            self._file.flush()
+        finally:
+            self._busy = False
+
+    def close(self):
+        self._enter()
+        self._file.close()
+        self.closed = True
+        self._busy = False
+
+
+def test_ctrl_c_inside_a_row_write_still_ends_the_recording_with_a_stop_row(tmp_path, capsys):
+    """SIGINT can run the stop-on-exit handler inside the flush of a tick's row (seen in CI): the
+    stop row must follow that row and the file must be closed, not fail on the nested call."""
+    path = tmp_path / "run.jsonl"
+    fleet = mvp.Fleet.sim(3, seed=0, record=path)
+
+    def handler():  # what mvp.safety's SIGINT handler does: run the guard's stop, then raise
+        fleet._guard.trigger()
+        raise KeyboardInterrupt
+
+    fleet._recorder._file.close()
+    fleet._recorder._file = fake = _SignalInsideFlush(path, handler, at=6)  # the header is not rewritten
+    with pytest.raises(KeyboardInterrupt):
+        for _ in fleet.run(hz=20, seconds=5):
+            fleet.drive({v: (0.5, 0.5) for v in fleet.ids})
+    assert fleet.closed and fake.closed
+    assert "failed" not in capsys.readouterr().err
+    rows = [json.loads(line) for line in path.read_text().splitlines()]
+    assert len(rows) == 7 and rows[-1].get("stop") is True and all("stop" not in r for r in rows[:-1])
+    assert all(c == 0 for pair in rows[-1]["cmd"] for c in pair)
+    assert any(c != 0 for pair in rows[-2]["cmd"] for c in pair)
