@@ -9,8 +9,8 @@ Prints, on the default arena's honeycomb:
 
 1. robots x grid nodes -> median seconds and objective value for each objective,
    for ``plan_optimal`` (reachability pruning, bounds from the prioritized plan,
-   lazy conflict rows; for the total distance the repair search and conflict-based
-   search instead of the program) and, in the same run, the baseline: the naive program (one
+   lazy conflict rows; for the total distance conflict-based search and then SAT
+   levels instead of the program) and, in the same run, the baseline: the naive program (one
    binary per robot, edge and step over every node at every step, all conflict
    rows, the objective directly, no heuristic) on the first instances, with the
    same time limit, and the ratio of medians (a floor when the naive one hit the

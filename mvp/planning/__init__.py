@@ -6,10 +6,11 @@
   conflict checker, lower bounds;
 - :mod:`~mvp.planning.milp`: optimal makespan, MinMaxDist and total distance by the
   time-expanded integer program (HiGHS through ``scipy.optimize.milp``);
-- :mod:`~mvp.planning.cbs`: conflict-based search, which proves the labelled total
-  distance optimal (:mod:`~mvp.planning.cbs_kernel` its compiled inner loops,
-  :mod:`~mvp.planning.cbs_cover` the weighted vertex cover of its pair heuristic), and
-  :mod:`~mvp.planning.repair`, which improves a plan's total distance first;
+- :mod:`~mvp.planning.cbs`: conflict-based search for the labelled total distance
+  (:mod:`~mvp.planning.cbs_kernel` its compiled inner loops, :mod:`~mvp.planning.cbs_cover`
+  the weighted vertex cover of its pair heuristic), and :mod:`~mvp.planning.sat`, which
+  proves it optimal level by level with a SAT solver where the search stalls;
+  :mod:`~mvp.planning.repair` improves a plan's total distance when time runs out;
 - :mod:`~mvp.planning.prioritized`: the fast bounded-suboptimal planner for large fleets;
 - :mod:`~mvp.planning.exhaustive`: a brute-force reference for tiny instances;
 - :mod:`~mvp.planning.timing`: plans to time-synchronized trajectories, separation check;

@@ -47,11 +47,14 @@ for it and an infeasible one proves the level infeasible.
 *Labelled total distance: not the program.* Waiting is free, so the program's
 linear relaxation spreads each robot fractionally over its shortest paths and
 bounds nothing beyond the sum of shortest distances; for 20 robots HiGHS cannot
-close the gap. With ``use_cbs`` (default) the prioritized plan is improved by
-re-planning groups of robots (:mod:`mvp.planning.repair`) and the optimum within
-the horizon is proven by conflict-based search (:mod:`mvp.planning.cbs`, with an
-admissible pairwise-dependency heuristic), the improved plan serving as its upper
-bound. Unlabelled total distance keeps the program.
+close the gap. With ``use_search`` (default) conflict-based search
+(:mod:`mvp.planning.cbs`, with an admissible pairwise-dependency heuristic) runs
+first for ``cbs_time_s``: it proves the sparse instances at once and gives a lower
+bound. From that bound up, each value level is asked of a SAT solver
+(:mod:`mvp.planning.sat`); the first satisfiable level is the optimum. If the time
+limit strikes first, the last ``repair_time_s`` improves the prioritized plan by
+re-planning groups of robots (:mod:`mvp.planning.repair`) for the fallback.
+Unlabelled total distance keeps the program.
 
 ``prune=False`` builds the naive program instead (every node at every step,
 every conflict row, the objective directly: MinMaxDist as an integer
@@ -79,6 +82,7 @@ from .cbs import cbs_total_distance
 from .prioritized import plan_prioritized
 from .problem import Plan, Problem, check_objective, lower_bound, objective_value
 from .repair import improve_total_distance
+from .sat import sat_total_distance
 
 __all__ = ["MilpOptions", "plan_optimal", "build_program"]
 
@@ -112,13 +116,17 @@ class MilpOptions:
         default one, while its best plan is above the lower bound, seconds.
     seed : int
         Seed of those random orders (the result is reproducible).
-    use_cbs : bool
-        Labelled total distance: improve the first plan by re-planning groups of
-        robots (:mod:`mvp.planning.repair`) and prove the optimum by conflict-based
-        search (:mod:`mvp.planning.cbs`) instead of the integer program (whose
-        linear relaxation is weak for this objective: waiting is free).
+    use_search : bool
+        Labelled total distance: prove the optimum by conflict-based search
+        (:mod:`mvp.planning.cbs`) and then satisfiability levels
+        (:mod:`mvp.planning.sat`) instead of the integer program (whose linear
+        relaxation is weak for this objective: waiting is free).
+    cbs_time_s : float
+        Time for conflict-based search before the satisfiability levels, seconds (>= 0).
     repair_time_s : float
-        Time for that improvement, seconds (>= 0).
+        Time kept back at the end for improving the fallback plan by re-planning
+        groups of robots (:mod:`mvp.planning.repair`) when the levels are not done
+        by then, seconds (>= 0).
     """
 
     time_limit_s: float = 60.0
@@ -131,7 +139,8 @@ class MilpOptions:
     solver_log: bool = False
     heuristic_time_s: float = 0.3
     seed: int = 0
-    use_cbs: bool = True
+    use_search: bool = True
+    cbs_time_s: float = 0.2
     repair_time_s: float = 0.3
 
     def __post_init__(self) -> None:
@@ -145,9 +154,10 @@ class MilpOptions:
             raise ValueError(f"horizon_slack_steps must be an integer >= 0; got {self.horizon_slack_steps!r}")
         if not (0 <= self.mip_rel_gap < 1):
             raise ValueError(f"mip_rel_gap must be in [0, 1); got {self.mip_rel_gap!r}")
-        if not (isinstance(self.repair_time_s, (int, float)) and math.isfinite(self.repair_time_s)
-                and self.repair_time_s >= 0):
-            raise ValueError(f"repair_time_s must be a finite number >= 0 seconds; got {self.repair_time_s!r}")
+        for name in ("cbs_time_s", "repair_time_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0 seconds; got {v!r}")
 
 
 @dataclass
@@ -408,7 +418,7 @@ def plan_optimal(problem: Problem, objective: str = "minmax_distance", options: 
     """
     check_objective(objective)
     opts = MilpOptions() if options is None else options
-    if _use_cbs(problem, objective, opts):
+    if _use_search(problem, objective, opts):
         cbs_kernel.warm_up()   # one-off compilation, not part of the time limit
     t0 = time.perf_counter()
     say = progress if progress is not None else (lambda msg: None)
@@ -432,8 +442,8 @@ def plan_optimal(problem: Problem, objective: str = "minmax_distance", options: 
     heur = None
     if opts.use_heuristic:
         h_horizon = None if objective == "makespan" else (opts.horizon_steps or lb_time + opts.horizon_slack_steps)
-        # with the repair search to follow, the default priority order is enough to start from
-        budget = 0.0 if _use_cbs(problem, objective, opts) else opts.heuristic_time_s
+        # with the exact searches to follow, the default priority order is enough to start from
+        budget = 0.0 if _use_search(problem, objective, opts) else opts.heuristic_time_s
         heur = _best_prioritized(problem, objective, h_horizon, lb, budget, opts.seed)
         if heur is not None:
             say(f"{objective}: prioritized plan {heur.value} (lower bound {lb}) in {heur.solve_time_s:.3f} s")
@@ -510,8 +520,8 @@ def plan_optimal(problem: Problem, objective: str = "minmax_distance", options: 
     if not opts.prune:
         return _naive_distance(problem, objective, T, max_h, lb, opts, solve, done, say, remaining)
     step = 2 if (objective == "total_distance" and grid.is_bipartite()) else 1
-    if _use_cbs(problem, objective, opts) and heur is not None and heur.paths.shape[1] - 1 <= T:
-        return _total_distance_cbs(problem, heur, T, lb, opts, done, say, remaining)
+    if _use_search(problem, objective, opts) and heur is not None and heur.paths.shape[1] - 1 <= T:
+        return _total_distance_search(problem, heur, T, lb, opts, done, say, remaining)
     while True:
         if heur is None:
             # no plan known: first ask whether the horizon admits any plan at all (its value bounds the levels)
@@ -558,35 +568,46 @@ def plan_optimal(problem: Problem, objective: str = "minmax_distance", options: 
         return done("feasible", heur.paths, heur.value, lb, T, "time limit: best plan found so far")
 
 
-def _use_cbs(problem: Problem, objective: str, opts: MilpOptions) -> bool:
-    return objective == "total_distance" and problem.labelled and opts.use_cbs and opts.prune and opts.use_heuristic
+def _use_search(problem: Problem, objective: str, opts: MilpOptions) -> bool:
+    return objective == "total_distance" and problem.labelled and opts.use_search and opts.prune and opts.use_heuristic
 
 
-def _total_distance_cbs(problem, heur, T, lb, opts, done, say, remaining):
-    """Labelled total distance within ``T`` steps: repair the first plan, then prove (or improve) it by CBS."""
-    t = time.perf_counter()
-    paths = improve_total_distance(problem, heur.paths, T, time_limit_s=max(0.0, min(opts.repair_time_s, remaining())),
-                                   target=lb, rng=opts.seed)
-    value = objective_value(paths, "total_distance")
-    say(f"total_distance: re-planning groups of robots: {heur.value} -> {value} ({time.perf_counter() - t:.3f} s)")
-    if value <= lb:
-        return done("optimal", _trim(paths), value, lb, T, "the improved plan meets the lower bound")
-    if remaining() <= 0:
-        return done("feasible", _trim(paths), value, lb, T, "time limit: best plan found so far")
-    t = time.perf_counter()
-    res = cbs_total_distance(problem, T, time_limit_s=remaining(), upper=value)
-    say(f"total_distance: conflict-based search, {res.nodes} nodes: "
-        + ("optimal" if res.optimal else "nothing better" if res.exhausted else f"lower bound {res.lower_bound}")
-        + f" ({time.perf_counter() - t:.3f} s)")
-    if res.optimal:
-        best = _tidy(res.paths)
+def _total_distance_search(problem, heur, T, lb, opts, done, say, remaining):
+    """Labelled total distance within ``T`` steps: conflict-based search, then satisfiability levels."""
+    value, paths = heur.value, heur.paths
+
+    def proved(found, how):
+        """``found`` proven optimal, or (None) nothing better than the plan in hand."""
+        if found is None:
+            return done("optimal", _trim(paths), value, value, T,
+                        f"optimal within {T} steps: {how} found nothing better")
+        best = _tidy(found)
         v = objective_value(best, "total_distance")
-        return done("optimal", best, v, v, T, f"optimal within {T} steps (conflict-based search)")
-    if res.exhausted:
-        return done("optimal", _trim(paths), value, value, T,
-                    f"optimal within {T} steps: conflict-based search found nothing better")
-    return done("feasible", _trim(paths), value, max(lb, min(res.lower_bound, value)), T,
-                "time limit: best plan found so far")
+        return done("optimal", best, v, v, T, f"optimal within {T} steps ({how})")
+
+    if opts.cbs_time_s > 0:
+        t = time.perf_counter()
+        res = cbs_total_distance(problem, T, time_limit_s=max(1e-3, min(opts.cbs_time_s, remaining())), upper=value)
+        say(f"total_distance: conflict-based search, {res.nodes} nodes: "
+            + ("optimal" if res.optimal else "nothing better" if res.exhausted else f"lower bound {res.lower_bound}")
+            + f" ({time.perf_counter() - t:.3f} s)")
+        if res.optimal or res.exhausted:
+            return proved(res.paths, "conflict-based search")
+        lb = max(lb, res.lower_bound)
+    sat_time = remaining() - opts.repair_time_s
+    if sat_time > 0:
+        sat = sat_total_distance(problem, T, time_limit_s=sat_time, upper=value, lower=lb, progress=say)
+        if sat.optimal or sat.exhausted:
+            return proved(sat.paths, "satisfiability")
+        lb = max(lb, sat.lower_bound)
+    if remaining() > 0:
+        t = time.perf_counter()
+        paths = improve_total_distance(problem, paths, T, time_limit_s=remaining(), target=lb, rng=opts.seed)
+        value = objective_value(paths, "total_distance")
+        say(f"total_distance: re-planning groups of robots: {heur.value} -> {value} ({time.perf_counter() - t:.3f} s)")
+    if value <= lb:
+        return done("optimal", _trim(paths), value, value, T, "the improved plan meets the lower bound")
+    return done("feasible", _trim(paths), value, lb, T, "time limit: best plan found so far")
 
 
 def _naive_distance(problem, objective, T, max_h, lb, opts, solve, done, say, remaining):

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from mvp.arena import Arena
 from mvp.planning import HexGrid, Problem, find_conflicts, lower_bound, objective_value, plan_prioritized
 from mvp.planning.cbs import cbs_total_distance
 from mvp.planning.exhaustive import exhaustive_optimum
@@ -11,36 +10,10 @@ from mvp.planning.repair import improve_total_distance
 from mvp.planning.scenarios import random_problem
 
 
-def _siding():
-    nodes = [[0, 0], [1, 0], [2, 0], [3, 0], [1, 1]]
-    return HexGrid(np.array(nodes, float) * 0.12, [[0, 1], [1, 2], [2, 3], [1, 4]], 0.12)
-
-
-def _triangle_loop():
-    """A non-bipartite roadmap (a triangle with a tail): path lengths do not keep their parity."""
-    nodes = [[0, 0], [1, 0], [0.5, 0.8], [2, 0]]
-    return HexGrid(np.array(nodes, float) * 0.12, [[0, 1], [1, 2], [2, 0], [1, 3]], 0.12)
-
-
-def _instances():
-    out = []
-    for k, (w, h) in enumerate([(0.6, 0.4), (0.5, 0.4), (0.6, 0.5)]):
-        grid = HexGrid.for_arena(Arena(w, h))
-        for seed in range(5):
-            rng = np.random.default_rng(100 * k + seed)
-            n = min(3, grid.num_nodes // 3)
-            out.append(Problem(grid, rng.permutation(grid.num_nodes)[:n], rng.permutation(grid.num_nodes)[:n]))
-    out.append(Problem(_siding(), [0, 3], [3, 0]))
-    out.append(Problem(_siding(), [0, 3, 4], [4, 1, 0]))
-    out.append(Problem(_triangle_loop(), [0, 3], [3, 0]))
-    out.append(Problem(_triangle_loop(), [0, 1, 3], [1, 3, 0]))
-    return out
-
-
 @pytest.mark.parametrize("slack, dive", [(0, 100), (1, 100), (3, 100), (1, 0), (3, 2)])
-def test_cbs_matches_exhaustive_search(slack, dive):
+def test_cbs_matches_exhaustive_search(slack, dive, small_instances):
     checked = 0
-    for k, problem in enumerate(_instances()):
+    for k, problem in enumerate(small_instances):
         T = lower_bound(problem, "makespan")[0] + slack
         try:
             ref = exhaustive_optimum(problem, "total_distance", T, max_states=200_000)
@@ -58,8 +31,8 @@ def test_cbs_matches_exhaustive_search(slack, dive):
     assert checked >= 12
 
 
-def test_cbs_with_the_optimum_as_upper_bound_proves_it():
-    problem = Problem(_siding(), [0, 3, 4], [4, 1, 0])
+def test_cbs_with_the_optimum_as_upper_bound_proves_it(siding):
+    problem = Problem(siding, [0, 3, 4], [4, 1, 0])
     T = lower_bound(problem, "makespan")[0] + 3
     best = exhaustive_optimum(problem, "total_distance", T)
     res = cbs_total_distance(problem, T, upper=best)
@@ -83,8 +56,8 @@ def test_cbs_twenty_robots_default_grid():
         assert fast.value >= value
 
 
-def test_cbs_bad_input():
-    problem = Problem(_siding(), [0, 3], [3, 0])
+def test_cbs_bad_input(siding):
+    problem = Problem(siding, [0, 3], [3, 0])
     with pytest.raises(ValueError, match="horizon_steps"):
         cbs_total_distance(problem, 0)
     with pytest.raises(ValueError, match="time_limit_s"):
@@ -94,7 +67,7 @@ def test_cbs_bad_input():
     with pytest.raises(ValueError, match="dive_nodes"):
         cbs_total_distance(problem, 5, dive_nodes=1.5)
     with pytest.raises(ValueError, match="labelled"):
-        cbs_total_distance(Problem(_siding(), [0, 3], [3, 0], labelled=False), 5)
+        cbs_total_distance(Problem(siding, [0, 3], [3, 0], labelled=False), 5)
 
 
 def test_repair_keeps_plans_valid_and_never_worse():
@@ -149,9 +122,9 @@ def _kernel_tables(grid):
     [(4, 4, 0), (3, 1, 0), (3, 2, 0), (3, 3, 0), (3, 4, 0)],   # impossible: on the start at steps 0..4
 ])
 @pytest.mark.parametrize("start, goal", [(0, 1), (1, 1), (4, 3)])
-def test_low_level_constraints_match_brute_force(cons, start, goal):
+def test_low_level_constraints_match_brute_force(cons, start, goal, siding):
     from mvp.planning import cbs_kernel as kern
-    grid = _siding()
+    grid = siding
     tab = _kernel_tables(grid)
     adj = grid.adjacency()
     T = 5
@@ -187,9 +160,9 @@ def test_low_level_constraints_match_brute_force(cons, start, goal):
 
 
 @pytest.mark.parametrize("si, gi, sj, gj", [(0, 3, 3, 0), (0, 4, 4, 0), (0, 3, 1, 1), (4, 3, 2, 0), (0, 2, 2, 1)])
-def test_pair_excess_matches_brute_force(si, gi, sj, gj):
+def test_pair_excess_matches_brute_force(si, gi, sj, gj, siding):
     from mvp.planning import cbs_kernel as kern
-    grid = _siding()
+    grid = siding
     tab = _kernel_tables(grid)
     adj = grid.adjacency()
     T = 5
@@ -213,27 +186,12 @@ def test_pair_excess_matches_brute_force(si, gi, sj, gj):
         assert got == want, (cap, got, want)
 
 
-def _sitting_instances():
-    """Robots sitting on their goals or starts in another robot's way: where target / start reasoning split."""
-    out = [Problem(_siding(), [0, 1], [3, 1]), Problem(_siding(), [1, 0], [4, 1])]
-    for k, (w, h) in enumerate([(0.6, 0.4), (0.5, 0.4)]):
-        grid = HexGrid.for_arena(Arena(w, h))
-        for seed in range(6):
-            rng = np.random.default_rng(500 + 10 * k + seed)
-            nodes = [int(v) for v in rng.permutation(grid.num_nodes)]
-            # robot 0 sits on its goal; the others start and end on either side of it
-            out.append(Problem(grid, nodes[:3], [nodes[0], nodes[3], nodes[1]]))
-            # robot 1 is to reach robot 0's start
-            out.append(Problem(grid, nodes[:3], [nodes[3], nodes[0], nodes[4]]))
-    return out
-
-
 @pytest.mark.parametrize("slack", [0, 2, 4])
-def test_symmetry_reasoning_matches_exhaustive_search(slack):
+def test_symmetry_reasoning_matches_exhaustive_search(slack, sitting_instances):
     modes = [(True, False), (False, True), (True, True), (False, False)]
     fired = dict.fromkeys(modes, 0)
     checked = 0
-    for k, problem in enumerate(_sitting_instances()):
+    for k, problem in enumerate(sitting_instances):
         T = max(1, lower_bound(problem, "makespan")[0]) + slack
         try:
             ref = exhaustive_optimum(problem, "total_distance", T, max_states=200_000)

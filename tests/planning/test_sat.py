@@ -1,0 +1,108 @@
+"""The satisfiability levels for the total distance, against exhaustive search and conflict-based search."""
+
+import numpy as np
+import pytest
+
+from mvp.planning import HexGrid, MilpOptions, Problem, find_conflicts, lower_bound, objective_value, plan_optimal
+from mvp.planning.cbs import cbs_total_distance
+from mvp.planning.exhaustive import exhaustive_optimum
+from mvp.planning.sat import SOLVERS, sat_total_distance
+from mvp.planning.scenarios import random_problem
+
+
+@pytest.mark.parametrize("slack", [0, 1, 3])
+def test_sat_matches_exhaustive_search(slack, small_instances, sitting_instances):
+    checked = unsat_levels = 0
+    for k, problem in enumerate(small_instances + sitting_instances):
+        T = max(1, lower_bound(problem, "makespan")[0]) + slack
+        try:
+            ref = exhaustive_optimum(problem, "total_distance", T, max_states=200_000)
+        except ValueError:
+            continue   # too large for the reference
+        res = sat_total_distance(problem, T, time_limit_s=60)
+        if ref is None:
+            assert res.paths is None and res.exhausted and not res.optimal, k
+            continue
+        assert res.optimal, (k, res)
+        assert find_conflicts(problem, res.paths) == [], k
+        assert res.paths.shape == (problem.num_robots, T + 1)
+        assert objective_value(res.paths, "total_distance") == ref == res.lower_bound, (k, ref, res.levels)
+        # every level asked below the optimum was unsatisfiable, every other one satisfiable
+        assert all((v == "unsat") == (lv < ref) for lv, v, _ in res.levels), (k, ref, res.levels)
+        unsat_levels += sum(v == "unsat" for _, v, _ in res.levels)
+        checked += 1
+    assert checked >= 20
+    assert unsat_levels >= 5      # the cost constraint did cut some levels off
+
+
+def test_sat_with_the_optimum_as_upper_bound_proves_it(siding):
+    problem = Problem(siding, [0, 3, 4], [4, 1, 0])
+    T = lower_bound(problem, "makespan")[0] + 3
+    best = exhaustive_optimum(problem, "total_distance", T)
+    res = sat_total_distance(problem, T, upper=best)
+    assert res.exhausted and res.paths is None and res.lower_bound == best
+    res = sat_total_distance(problem, T, upper=best + 2)
+    assert res.optimal and objective_value(res.paths, "total_distance") == best
+    # a lower bound given starts the levels there
+    res = sat_total_distance(problem, T, lower=best)
+    assert res.optimal and objective_value(res.paths, "total_distance") == best
+    assert all(lv >= best for lv, _, _ in res.levels)
+
+
+def test_sat_no_plan_in_too_short_a_horizon(siding):
+    problem = Problem(siding, [0, 3], [3, 0])       # the swap needs the siding: more than 3 steps
+    res = sat_total_distance(problem, 3)
+    assert res.exhausted and not res.optimal and res.paths is None
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_every_solver_gives_the_same_optimum(solver):
+    grid = HexGrid.for_arena()
+    problem = random_problem(grid, 10, rng=3)
+    T = lower_bound(problem, "makespan")[0] + 2
+    res = sat_total_distance(problem, T, solver=solver, time_limit_s=60)
+    ref = cbs_total_distance(problem, T, time_limit_s=60)
+    assert res.optimal and ref.optimal
+    assert find_conflicts(problem, res.paths) == []
+    assert objective_value(res.paths, "total_distance") == objective_value(ref.paths, "total_distance")
+
+
+def test_dense_twenty_robots_optimum_meets_an_independent_bound():
+    """20 robots on the default 64-node grid: the plan's value equals conflict-based search's lower bound.
+
+    The search alone does not find this plan (it has only its bound after its
+    budget), so the two implementations check each other: one gives the plan,
+    the other proves nothing is shorter.
+    """
+    grid = HexGrid.for_arena()
+    problem = random_problem(grid, 20, rng=9)
+    T = lower_bound(problem, "makespan")[0] + 2
+    bound = cbs_total_distance(problem, T, time_limit_s=0.3).lower_bound
+    plan = plan_optimal(problem, "total_distance", MilpOptions(time_limit_s=60))
+    assert plan.status == "optimal" and "satisfiability" in plan.message
+    assert find_conflicts(problem, plan.paths) == []
+    assert plan.value == bound > lower_bound(problem, "total_distance")[0]
+
+
+def test_time_limit_gives_a_valid_bound():
+    grid = HexGrid.for_arena()
+    problem = random_problem(grid, 20, rng=0)
+    T = lower_bound(problem, "makespan")[0] + 2
+    res = sat_total_distance(problem, T, time_limit_s=0.05, lower=134, upper=150)
+    assert not res.optimal and not res.exhausted and res.paths is None
+    assert res.levels[-1][1] == "timed out" and res.lower_bound == res.levels[-1][0] >= 134
+    assert res.levels[-1][2] < 2.0        # interrupted, not run to the end
+
+
+def test_sat_bad_input(siding):
+    problem = Problem(siding, [0, 3], [3, 0])
+    with pytest.raises(ValueError, match="horizon_steps"):
+        sat_total_distance(problem, 0)
+    with pytest.raises(ValueError, match="time_limit_s"):
+        sat_total_distance(problem, 5, time_limit_s=0)
+    with pytest.raises(ValueError, match="solver must be one of"):
+        sat_total_distance(problem, 5, solver="kissat")
+    with pytest.raises(ValueError, match="labelled"):
+        sat_total_distance(Problem(siding, [0, 3], [3, 0], labelled=False), 5)
+    with pytest.raises(ValueError, match="cbs_time_s"):
+        MilpOptions(cbs_time_s=np.nan)
