@@ -278,3 +278,34 @@ def test_child_process_stops_the_vehicles(pty_pair, mode, sig, codes):
     assert "thrust" in kinds
     first_final_stop = len(kinds) - kinds[::-1].index("thrust")
     assert kinds[first_final_stop:] == ["stop"] * 3, kinds[-6:]
+
+
+@pytest.mark.parametrize("vehicles", [3, 40])   # one thrust frame; two frames in one write
+def test_ctrl_c_in_the_middle_of_a_frame_still_stops(pty_pair, vehicles):
+    """SIGINT between two chunks of a frame's write (pyserial writes in a loop): the stop frames the
+    handler sends follow half a frame on the wire. The receiver's resync must find them, and no
+    thrust frame may come after them (the rest of the interrupted write is never sent)."""
+    master, path = pty_pair
+    reader = Reader(master)
+    reader.start()
+    lk = SerialLink(path, rate_hz=None)
+    real_write, fired = lk.serial.write, []
+
+    def chunked(data):
+        half = len(data) // 2
+        real_write(data[:half])
+        lk.serial.flush()
+        if not fired:
+            fired.append(len(data))
+            os.kill(os.getpid(), signal.SIGINT)    # Python runs the handler here, between the chunks
+        return real_write(data[half:])
+
+    lk.serial.write = chunked
+    lk.set_thrusts({v: (0.5, -0.5) for v in range(1, vehicles + 1)})
+    with pytest.raises(KeyboardInterrupt):
+        lk.send_now()
+    assert lk.closed and fired
+    frames = frames_of(reader.finish())
+    kinds = [f.kind for f in frames]
+    assert kinds and set(kinds) == {"stop"}, kinds            # the broken thrust frame is dropped
+    assert len(kinds) == 3                                    # every repeat found
