@@ -78,10 +78,13 @@ def test_dense_twenty_robots_optimum_meets_an_independent_bound():
     problem = random_problem(grid, 20, rng=9)
     T = lower_bound(problem, "makespan")[0] + 2
     bound = cbs_total_distance(problem, T, time_limit_s=0.3).lower_bound
+    res = sat_total_distance(problem, T, time_limit_s=60)     # from the sum of shortest distances up
+    assert res.optimal and find_conflicts(problem, res.paths) == []
+    assert objective_value(res.paths, "total_distance") == bound > lower_bound(problem, "total_distance")[0]
+    assert [v for _, v, _ in res.levels].count("unsat") >= 1
     plan = plan_optimal(problem, "total_distance", MilpOptions(time_limit_s=60))
-    assert plan.status == "optimal" and "satisfiability" in plan.message
+    assert plan.status == "optimal" and plan.value == bound
     assert find_conflicts(problem, plan.paths) == []
-    assert plan.value == bound > lower_bound(problem, "total_distance")[0]
 
 
 def test_time_limit_gives_a_valid_bound():
