@@ -52,9 +52,11 @@ close the gap. With ``use_search`` (default) conflict-based search
 first for ``cbs_time_s``: it proves the sparse instances at once and gives a lower
 bound. From that bound up, each value level is asked of a SAT solver
 (:mod:`mvp.planning.sat`); the first satisfiable level is the optimum. If the time
-limit strikes first, the last ``repair_time_s`` improves the prioritized plan by
+limit strikes first, the last ``repair_time_s`` improves the best plan by
 re-planning groups of robots (:mod:`mvp.planning.repair`) for the fallback.
-Unlabelled total distance keeps the program.
+Unlabelled total distance keeps the program: there the relaxation of the
+assignment is strong, and on the hardest 20-robot instances measured the SAT
+levels took longer than HiGHS.
 
 ``prune=False`` builds the naive program instead (every node at every step,
 every conflict row, the objective directly: MinMaxDist as an integer
@@ -520,8 +522,16 @@ def plan_optimal(problem: Problem, objective: str = "minmax_distance", options: 
     if not opts.prune:
         return _naive_distance(problem, objective, T, max_h, lb, opts, solve, done, say, remaining)
     step = 2 if (objective == "total_distance" and grid.is_bipartite()) else 1
-    if _use_search(problem, objective, opts) and heur is not None and heur.paths.shape[1] - 1 <= T:
-        return _total_distance_search(problem, heur, T, lb, opts, done, say, remaining)
+    if _use_search(problem, objective, opts):
+        first = heur if heur is not None and heur.paths.shape[1] - 1 <= T else None
+        while True:
+            plan = _total_distance_search(problem, first, T, lb, opts, done, say, remaining)
+            if plan is not None:
+                return plan
+            if opts.horizon_steps is not None or T >= max_h:
+                return done("infeasible", None, None, lb, T, f"no plan within {T} steps")
+            say(f"{objective}: no plan within {T} steps; growing the horizon")
+            T = min(T + max(1, opts.horizon_slack_steps), max_h)
     while True:
         if heur is None:
             # no plan known: first ask whether the horizon admits any plan at all (its value bounds the levels)
@@ -573,8 +583,12 @@ def _use_search(problem: Problem, objective: str, opts: MilpOptions) -> bool:
 
 
 def _total_distance_search(problem, heur, T, lb, opts, done, say, remaining):
-    """Labelled total distance within ``T`` steps: conflict-based search, then satisfiability levels."""
-    value, paths = heur.value, heur.paths
+    """Labelled total distance within ``T`` steps: conflict-based search, then satisfiability levels.
+
+    ``heur`` is a plan of at most ``T`` steps, or None (then the levels find one first). Returns None
+    when there is proven to be no plan within ``T`` steps.
+    """
+    value, paths = (heur.value, heur.paths) if heur is not None else (None, None)
 
     def proved(found, how):
         """``found`` proven optimal, or (None) nothing better than the plan in hand."""
@@ -592,19 +606,23 @@ def _total_distance_search(problem, heur, T, lb, opts, done, say, remaining):
             + ("optimal" if res.optimal else "nothing better" if res.exhausted else f"lower bound {res.lower_bound}")
             + f" ({time.perf_counter() - t:.3f} s)")
         if res.optimal or res.exhausted:
-            return proved(res.paths, "conflict-based search")
+            return proved(res.paths, "conflict-based search") if res.optimal or paths is not None else None
         lb = max(lb, res.lower_bound)
     sat_time = remaining() - opts.repair_time_s
     if sat_time > 0:
         sat = sat_total_distance(problem, T, time_limit_s=sat_time, upper=value, lower=lb, progress=say)
         if sat.optimal or sat.exhausted:
-            return proved(sat.paths, "satisfiability")
+            return proved(sat.paths, "satisfiability") if sat.optimal or paths is not None else None
         lb = max(lb, sat.lower_bound)
+        if sat.paths is not None:     # a first plan found, the levels not done
+            paths, value = sat.paths, objective_value(sat.paths, "total_distance")
+    if paths is None:
+        return done("timed_out", None, None, lb, T, f"time limit {opts.time_limit_s} s reached without a plan")
     if remaining() > 0:
         t = time.perf_counter()
         paths = improve_total_distance(problem, paths, T, time_limit_s=remaining(), target=lb, rng=opts.seed)
         value = objective_value(paths, "total_distance")
-        say(f"total_distance: re-planning groups of robots: {heur.value} -> {value} ({time.perf_counter() - t:.3f} s)")
+        say(f"total_distance: re-planning groups of robots: -> {value} ({time.perf_counter() - t:.3f} s)")
     if value <= lb:
         return done("optimal", _trim(paths), value, value, T, "the improved plan meets the lower bound")
     return done("feasible", _trim(paths), value, lb, T, "time limit: best plan found so far")

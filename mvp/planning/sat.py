@@ -27,6 +27,10 @@ distance, ``e = L - sum d_i`` the *excess* moves allowed):
   literal per robot, step and unit of excess. On a bipartite grid (the honeycomb)
   every move is towards or away, and one literal counts a move away as 2.
 
+Unlabelled problems use the distance to the nearest goal in place of
+``dist(v, goal_i)`` (the moves of a path still add up the same way, ending on
+whichever goal), and the vertex constraint at step ``T`` puts one robot on each goal.
+
 A satisfying assignment may mark a robot at more than one node at a step; the
 plan read from it follows one chain of marked nodes from the start, which keeps
 every constraint (its nodes and arcs are a subset of the marked ones, its excess
@@ -58,7 +62,8 @@ class SatResult:
     Attributes
     ----------
     paths : numpy.ndarray or None
-        ``(n, T+1)`` node paths of the optimum (None unless ``optimal``).
+        ``(n, T+1)`` node paths of the optimum when ``optimal``; otherwise the first
+        plan found without ``upper`` when the time ran out, or None.
     optimal : bool
         True when ``paths`` is proven optimal among plans of ``T`` steps.
     lower_bound : int
@@ -78,70 +83,106 @@ class SatResult:
     levels: list = field(default_factory=list)
 
 
+def _potential(problem: Problem) -> np.ndarray:
+    """``phi[i, v]``: hops from ``v`` to robot ``i``'s goal (labelled) or to the nearest goal; -1 unreachable."""
+    dist = problem.goal_distances()
+    if problem.labelled:
+        return dist
+    big = np.iinfo(np.int64).max
+    phi = np.where(dist < 0, big, dist).min(axis=0)
+    return np.broadcast_to(np.where(phi == big, -1, phi), dist.shape)
+
+
+def _unit(problem: Problem, phi: np.ndarray) -> int:
+    """2 when every move's excess ``1 + phi(w) - phi(u)`` is even (on the honeycomb, labelled), else 1."""
+    e = problem.grid.directed_edges()
+    if len(e) == 0:
+        return 1
+    ok = (phi[:, e[:, 0]] >= 0) & (phi[:, e[:, 1]] >= 0)
+    return 2 if np.all((1 + phi[:, e[:, 1]] - phi[:, e[:, 0]])[ok] % 2 == 0) else 1
+
+
+def _at_most_one(groups: list[np.ndarray], top: int) -> tuple[list[np.ndarray], int]:
+    """Clauses (as arrays of rows of equal length) for at most one true literal in each group."""
+    out = []
+    by_size: dict = {}
+    for g in groups:
+        if len(g) > 1:
+            by_size.setdefault(len(g), []).append(g)
+    for k, gs in by_size.items():
+        a = np.stack(gs)                                   # (groups, k)
+        if k <= 6:                                         # every pair
+            i, j = np.triu_indices(k, 1)
+            out.append(np.stack([-a[:, i], -a[:, j]], axis=-1).reshape(-1, 2))
+            continue
+        # Sinz's sequential counter: s_j is "some of x_1..x_j is true", for j < k
+        s = top + 1 + np.arange(len(gs) * (k - 1)).reshape(len(gs), k - 1)
+        top += s.size
+        out.append(np.stack([-a[:, :-1], s], axis=-1).reshape(-1, 2))            # x_j -> s_j
+        out.append(np.stack([-s[:, :-1], s[:, 1:]], axis=-1).reshape(-1, 2))     # s_j -> s_j+1
+        out.append(np.stack([-a[:, 1:], -s], axis=-1).reshape(-1, 2))            # x_j+1 -> not s_j
+    return out, top
+
+
 class _Formula:
     """The clauses of one level and the variable numbering to read a plan back."""
 
-    def __init__(self, problem: Problem, horizon: int, excess: int, unit: int) -> None:
+    def __init__(self, problem: Problem, horizon: int, excess: int, phi: np.ndarray, unit: int) -> None:
         from pysat.card import CardEnc, EncType
 
         grid = problem.grid
-        adj = grid.adjacency()
         n, m, T = problem.num_robots, grid.num_nodes, horizon
-        dg = problem.goal_distances()
+        adj = grid.adjacency()
+        deg = max(1, max((len(a) for a in adj), default=1))
+        nbr = np.full((m, deg), m, dtype=np.int64)          # padded with the sentinel node m
+        for v, nb in enumerate(adj):
+            nbr[v, :len(nb)] = nb
         ds = np.stack([grid.distances_from(int(s)) for s in problem.starts])
-        d = dg[np.arange(n), problem.starts]
-        var = np.zeros((n, T + 1, m), dtype=np.int64)   # 0: no variable (the robot cannot be there then)
-        steps = np.arange(T + 1)[:, None]
-        for i in range(n):
-            keep = (ds[i] <= steps) & (dg[i] <= T - steps) & (ds[i] + dg[i] <= d[i] + excess) & (ds[i] >= 0)
-            var[i][keep] = 1
+        phi_s = phi[np.arange(n), problem.starts]
+        steps = np.arange(T + 1)[None, :, None]
+        reach = (ds >= 0) & (phi >= 0) & (ds + phi <= (phi_s + excess)[:, None])
+        keep = reach[:, None, :] & (ds[:, None, :] <= steps) & (phi[:, None, :] <= T - steps)
+        var = np.zeros((n, T + 1, m + 1), dtype=np.int64)   # 0: no variable (the robot cannot be there then)
+        count = int(keep.sum())
+        var[:, :, :m][keep] = np.arange(1, count + 1)
+        self.var, self.nbr, self.top = var, nbr, count
         self.possible = bool(np.all(var[np.arange(n), 0, problem.starts]))
-        count = int(var.sum())
-        var[var > 0] = np.arange(1, count + 1)
-        self.var, self.adj, self.top = var, adj, count
-        clauses: list[list[int]] = []
-        occupants: dict = {}      # (t, v) -> the robots' position variables
-        crossings: dict = {}      # (t, edge) -> the robots' arc variables
-        costs: list[int] = []
-        cost_of: dict = {}        # (i, t, k) -> the literal of the k-th unit of excess at that step
-        for i in range(n):
-            if self.possible:
-                clauses.append([int(var[i, 0, problem.starts[i]])])
-            gi = dg[i]
-            for t in range(T + 1):
-                for u in np.flatnonzero(var[i, t]).tolist():
-                    x = int(var[i, t, u])
-                    occupants.setdefault((t, u), []).append(x)
-                    if t == T:
-                        continue
-                    nxt = var[i, t + 1]
-                    succ = [int(nxt[u])] if nxt[u] else []
-                    for w in adj[u]:
-                        y = int(nxt[w])
-                        if not y:
-                            continue
-                        succ.append(y)
-                        arc = self._new()
-                        clauses.append([-x, -y, arc])
-                        crossings.setdefault((t, min(u, w), max(u, w)), []).append(arc)
-                        units = (1 + gi[w] - gi[u]) // unit
-                        for k in range(units):
-                            lit = cost_of.get((i, t, k))
-                            if lit is None:
-                                lit = cost_of[i, t, k] = self._new()
-                                costs.append(lit)
-                            clauses.append([-x, -y, lit])
-                    clauses.append([-x] + succ)
-        for group in list(occupants.values()) + list(crossings.values()):
-            if len(group) <= 1:
-                continue
-            if len(group) <= 6:
-                clauses.extend([-a, -b] for k, a in enumerate(group) for b in group[k + 1:])
-            else:
-                enc = CardEnc.atmost(group, 1, top_id=self.top, encoding=EncType.seqcounter)
-                self.top = max(self.top, enc.nv)
-                clauses.extend(enc.clauses)
+        rows: list[np.ndarray] = [var[np.arange(n), 0, problem.starts][:, None]]     # everyone at the start
+        # moves: a robot at u at step t is at u or a neighbour at t + 1
+        ri, rt, ru = np.nonzero(var[:, :T, :m])
+        x = var[ri, rt, ru]
+        wait = var[ri, rt + 1, ru]
+        nxt = var[ri[:, None], rt[:, None] + 1, nbr[ru]]      # (positions, deg)
+        succ = np.concatenate([-x[:, None], wait[:, None], nxt], axis=1)
+        lists = [r[r != 0].tolist() for r in succ]
+        # arcs: one variable per robot, step and move, implied by its two ends
+        p, k = np.nonzero(nxt)
+        w = nbr[ru[p], k]
+        arc = self.top + 1 + np.arange(len(p))
+        self.top += len(p)
+        rows.append(np.stack([-x[p], -nxt[p, k], arc], axis=1))
+        # vertex conflicts: at most one robot per node and step; swaps: one use per edge and step
+        vi, vt, vu = np.nonzero(var[:, :, :m])
+        groups = _groups(vt * m + vu, var[vi, vt, vu])
+        lo, hi = np.minimum(ru[p], w), np.maximum(ru[p], w)
+        groups += _groups((rt[p] * m + lo) * m + hi, arc)
+        amo, self.top = _at_most_one(groups, self.top)
+        rows.extend(amo)
+        # cost: a unit of excess per robot, step and unit, implied by the arcs that have it
+        units = (1 + phi[ri[p], w] - phi[ri[p], ru[p]]) // unit
+        costs = []
+        for level in range(int(units.max(initial=0))):
+            q = np.flatnonzero(units > level)
+            key = ri[p[q]] * (T + 1) + rt[p[q]]
+            uniq, inv = np.unique(key, return_inverse=True)
+            lit = self.top + 1 + np.arange(len(uniq))
+            self.top += len(uniq)
+            costs.extend(lit.tolist())
+            rows.append(np.stack([-x[p[q]], -nxt[p[q], k[q]], lit[inv]], axis=1))
         bound = excess // unit
+        clauses = lists
+        for r in rows:
+            clauses.extend(r.tolist())
         if bound == 0:
             clauses.extend([-c] for c in costs)
         elif len(costs) > bound:
@@ -150,25 +191,31 @@ class _Formula:
             clauses.extend(enc.clauses)
         self.clauses = clauses
 
-    def _new(self) -> int:
-        self.top += 1
-        return self.top
-
     def paths(self, model: list[int], starts: np.ndarray) -> np.ndarray:
         """The plan along one chain of true position variables from each start."""
         true = np.zeros(self.top + 1, dtype=bool)
-        pos = np.asarray([v for v in model if 0 < v <= self.top], dtype=np.int64)
-        true[pos] = True
+        lits = np.asarray(model, dtype=np.int64)
+        true[lits[(lits > 0) & (lits <= self.top)]] = True
+        true[0] = False
         n, t1, _ = self.var.shape
         out = np.zeros((n, t1), dtype=np.int64)
-        for i in range(n):
-            u = int(starts[i])
-            out[i, 0] = u
-            for t in range(1, t1):
-                row = self.var[i, t]
-                u = next(w for w in (u, *self.adj[u]) if row[w] and true[row[w]])
-                out[i, t] = u
+        u = np.asarray(starts, dtype=np.int64)
+        out[:, 0] = u
+        robots = np.arange(n)
+        for t in range(1, t1):
+            cand = np.concatenate([u[:, None], self.nbr[u]], axis=1)        # wait first, then the neighbours
+            ok = true[self.var[robots[:, None], t, cand]]
+            u = cand[robots, np.argmax(ok, axis=1)]
+            out[:, t] = u
         return out
+
+
+def _groups(keys: np.ndarray, lits: np.ndarray) -> list[np.ndarray]:
+    """``lits`` split by equal ``keys``."""
+    order = np.argsort(keys, kind="stable")
+    keys, lits = keys[order], lits[order]
+    cuts = np.flatnonzero(np.diff(keys)) + 1
+    return np.split(lits, cuts)
 
 
 def _solve(formula: _Formula, solver: str, seconds: float) -> tuple[bool | None, list[int] | None]:
@@ -190,22 +237,27 @@ def _solve(formula: _Formula, solver: str, seconds: float) -> tuple[bool | None,
 def sat_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float = 10.0,
                        upper: int | None = None, lower: int | None = None, solver: str = "glucose4",
                        progress: Callable[[str], None] | None = None) -> SatResult:
-    """Minimum total moves of ``problem`` (labelled) among plans of exactly ``horizon_steps`` steps, by SAT.
+    """Minimum total moves of ``problem`` among plans of exactly ``horizon_steps`` steps, by SAT.
+
+    Labelled or unlabelled (then the formula's potential is the distance to the
+    nearest goal, and the robots may end on the goals in any assignment).
 
     Parameters
     ----------
     problem : Problem
-        Labelled instance.
+        The instance.
     horizon_steps : int
         Plan length ``T`` (robots may wait, also at their goals until then), >= 1.
     time_limit_s : float
-        Wall-clock budget, seconds, > 0; a level still open then is interrupted.
+        Wall-clock budget, seconds, > 0. A level still open then is interrupted;
+        building a level's formula (about 0.1 s for 20 robots on 64 nodes) is not.
     upper : int, optional
         Total moves of a known valid plan of ``T`` steps: only smaller values are
-        asked (then ``exhausted`` proves that plan optimal).
+        asked (then ``exhausted`` proves that plan optimal). Without it, one
+        formula without the cost constraint first finds any plan.
     lower : int, optional
         A proven lower bound to start from (e.g. conflict-based search's); default
-        the sum of shortest distances.
+        :func:`~mvp.planning.problem.lower_bound`.
     solver : str
         One of :data:`SOLVERS`.
     progress : callable, optional
@@ -215,56 +267,58 @@ def sat_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
     -------
     SatResult
     """
-    if not problem.labelled:
-        raise ValueError("problem must be labelled: the formula plans each robot to its own goal")
     if not (isinstance(horizon_steps, (int, np.integer)) and horizon_steps >= 1):
         raise ValueError(f"horizon_steps must be an integer >= 1; got {horizon_steps!r}")
     if not time_limit_s > 0:
         raise ValueError(f"time_limit_s must be > 0 seconds; got {time_limit_s!r}")
     if solver not in SOLVERS:
         raise ValueError(f"solver must be one of {SOLVERS}; got {solver!r}")
-    t0 = time.perf_counter()
-    say = progress if progress is not None else (lambda msg: None)
-    T = int(horizon_steps)
-    unit = 2 if problem.grid.is_bipartite() else 1
-    shortest = int(problem.start_goal_distances().diagonal().sum())
-    start = max(lower_bound(problem, "total_distance")[0], shortest if lower is None else int(lower))
-    level = shortest + unit * -(-(start - shortest) // unit)     # the first value of the right parity
-    levels: list = []
+    run = _Levels(problem, int(horizon_steps), solver, time.perf_counter() + time_limit_s,
+                  progress if progress is not None else (lambda msg: None))
+    start = max(lower_bound(problem, "total_distance")[0], run.shortest if lower is None else int(lower))
+    level = run.shortest + run.unit * -(-(start - run.shortest) // run.unit)   # the first value of the right parity
     best = None
     if upper is None:
         # is there any plan at all?  Its value is then the upper bound (no robot moves more than once a step)
-        found = _level(problem, T, problem.num_robots * T, shortest, unit, solver, time_limit_s, t0, say, levels)
+        found = run.ask(problem.num_robots * run.T)
         if found is None or found is False:
-            return SatResult(None, False, level, found is False, levels)
+            return SatResult(None, False, level, found is False, run.levels)
         best = found
         upper = objective_value(found, "total_distance")
     while level < upper:
-        found = _level(problem, T, level, shortest, unit, solver, time_limit_s, t0, say, levels)
+        found = run.ask(level)
         if found is None:
-            return SatResult(None, False, level, False, levels)
+            return SatResult(best, False, level, False, run.levels)
         if found is not False:
-            value = objective_value(found, "total_distance")
-            return SatResult(found, True, value, False, levels)
-        level += unit
+            return SatResult(found, True, objective_value(found, "total_distance"), False, run.levels)
+        level += run.unit
     if best is not None:
-        return SatResult(best, True, upper, False, levels)
-    return SatResult(None, False, upper, True, levels)
+        return SatResult(best, True, upper, False, run.levels)
+    return SatResult(None, False, upper, True, run.levels)
 
 
-def _level(problem: Problem, T: int, level: int, shortest: int, unit: int, solver: str, time_limit_s: float,
-           t0: float, say: Callable[[str], None], levels: list):
-    """Paths of a plan of value <= ``level``, False when there is none, None when the time ran out."""
-    t = time.perf_counter()
-    left = time_limit_s - (t - t0)
-    if left <= 0:
-        return None
-    formula = _Formula(problem, T, level - shortest, unit)
-    ok, model = _solve(formula, solver, time_limit_s - (time.perf_counter() - t0))
-    verdict = {True: "sat", False: "unsat", None: "timed out"}[ok]
-    levels.append((level, verdict, time.perf_counter() - t))
-    say(f"total_distance: satisfiability, value <= {level} within {T} steps: {verdict} "
-        f"({formula.top} variables, {len(formula.clauses)} clauses, {time.perf_counter() - t:.3f} s)")
-    if ok is None:
-        return None
-    return formula.paths(model, problem.starts) if ok else False
+class _Levels:
+    """One instance's levels: the potential, the step between values, the deadline and the record."""
+
+    def __init__(self, problem: Problem, horizon: int, solver: str, deadline: float,
+                 say: Callable[[str], None]) -> None:
+        self.problem, self.T, self.solver, self.deadline, self.say = problem, horizon, solver, deadline, say
+        self.phi = _potential(problem)
+        self.unit = _unit(problem, self.phi)
+        self.shortest = int(self.phi[np.arange(problem.num_robots), problem.starts].sum())
+        self.levels: list = []
+
+    def ask(self, level: int):
+        """Paths of a plan of value <= ``level``, False when there is none, None when the time ran out."""
+        t = time.perf_counter()
+        if t >= self.deadline:
+            return None
+        formula = _Formula(self.problem, self.T, level - self.shortest, self.phi, self.unit)
+        ok, model = _solve(formula, self.solver, self.deadline - time.perf_counter())
+        verdict = {True: "sat", False: "unsat", None: "timed out"}[ok]
+        self.levels.append((level, verdict, time.perf_counter() - t))
+        self.say(f"total_distance: satisfiability, value <= {level} within {self.T} steps: {verdict} "
+                 f"({formula.top} variables, {len(formula.clauses)} clauses, {time.perf_counter() - t:.3f} s)")
+        if ok is None:
+            return None
+        return formula.paths(model, self.problem.starts) if ok else False

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from mvp.arena import Arena
 from mvp.planning import HexGrid, MilpOptions, Problem, find_conflicts, lower_bound, objective_value, plan_optimal
 from mvp.planning.cbs import cbs_total_distance
 from mvp.planning.exhaustive import exhaustive_optimum
@@ -10,10 +11,13 @@ from mvp.planning.sat import SOLVERS, sat_total_distance
 from mvp.planning.scenarios import random_problem
 
 
+@pytest.mark.parametrize("labelled", [True, False])
 @pytest.mark.parametrize("slack", [0, 1, 3])
-def test_sat_matches_exhaustive_search(slack, small_instances, sitting_instances):
+def test_sat_matches_exhaustive_search(slack, labelled, small_instances, sitting_instances):
     checked = unsat_levels = 0
     for k, problem in enumerate(small_instances + sitting_instances):
+        if not labelled:    # the same robots and goals, any robot to any goal
+            problem = Problem(problem.grid, problem.starts, problem.goals, labelled=False)
         T = max(1, lower_bound(problem, "makespan")[0]) + slack
         try:
             ref = exhaustive_optimum(problem, "total_distance", T, max_states=200_000)
@@ -32,7 +36,35 @@ def test_sat_matches_exhaustive_search(slack, small_instances, sitting_instances
         unsat_levels += sum(v == "unsat" for _, v, _ in res.levels)
         checked += 1
     assert checked >= 20
-    assert unsat_levels >= 5      # the cost constraint did cut some levels off
+    if labelled:
+        assert unsat_levels >= 5      # the cost constraint did cut some levels off
+
+
+def test_unlabelled_levels_above_the_assignment_bound_match_exhaustive_search():
+    """Four robots, any robot to any goal, no slack in the horizon: where the crowd forces moves beyond
+    the minimum-cost assignment, the levels above that bound must still give the exact optimum."""
+    above = checked = 0
+    for w, h in [(0.5, 0.4), (0.6, 0.4)]:
+        grid = HexGrid.for_arena(Arena(w, h))
+        for seed in range(30):
+            rng = np.random.default_rng(7000 + seed)
+            n = min(4, grid.num_nodes // 2)
+            problem = Problem(grid, rng.permutation(grid.num_nodes)[:n], rng.permutation(grid.num_nodes)[:n],
+                              labelled=False)
+            T = max(1, lower_bound(problem, "makespan")[0])
+            try:
+                ref = exhaustive_optimum(problem, "total_distance", T, max_states=100_000)
+            except ValueError:
+                continue
+            res = sat_total_distance(problem, T)
+            if ref is None:
+                assert res.exhausted and not res.optimal
+                continue
+            assert res.optimal and find_conflicts(problem, res.paths) == []
+            assert objective_value(res.paths, "total_distance") == res.lower_bound == ref, (w, seed, res.levels)
+            checked += 1
+            above += ref > lower_bound(problem, "total_distance")[0]
+    assert checked >= 40 and above >= 2, (checked, above)
 
 
 def test_sat_with_the_optimum_as_upper_bound_proves_it(siding):
@@ -97,6 +129,24 @@ def test_time_limit_gives_a_valid_bound():
     assert res.levels[-1][2] < 2.0        # interrupted, not run to the end
 
 
+def test_time_limit_after_the_first_plan_keeps_it():
+    """Without ``upper`` a first formula without the cost constraint finds any plan; a level interrupted
+    after it still returns that plan (with the bound proven so far)."""
+    grid = HexGrid.for_arena()
+    problem = random_problem(grid, 20, rng=0)
+    T = lower_bound(problem, "makespan")[0] + 2
+    res = sat_total_distance(problem, T, time_limit_s=1.0, lower=136)    # level 136 takes seconds here
+    verdicts = [v for _, v, _ in res.levels]
+    if verdicts[0] == "timed out":     # a very slow machine: not even the first plan
+        assert res.paths is None
+        return
+    assert verdicts[0] == "sat" and res.paths is not None
+    assert find_conflicts(problem, res.paths) == [] and res.paths.shape[1] == T + 1
+    if not res.optimal:
+        assert verdicts[-1] == "timed out" and res.lower_bound == 136
+        assert objective_value(res.paths, "total_distance") >= 136
+
+
 def test_sat_bad_input(siding):
     problem = Problem(siding, [0, 3], [3, 0])
     with pytest.raises(ValueError, match="horizon_steps"):
@@ -105,7 +155,19 @@ def test_sat_bad_input(siding):
         sat_total_distance(problem, 5, time_limit_s=0)
     with pytest.raises(ValueError, match="solver must be one of"):
         sat_total_distance(problem, 5, solver="kissat")
-    with pytest.raises(ValueError, match="labelled"):
-        sat_total_distance(Problem(siding, [0, 3], [3, 0], labelled=False), 5)
     with pytest.raises(ValueError, match="cbs_time_s"):
         MilpOptions(cbs_time_s=np.nan)
+
+
+@pytest.mark.parametrize("cbs_time_s", [0.2, 0.0])      # with conflict-based search first, and the levels alone
+def test_plan_optimal_grows_the_horizon_until_a_plan_exists(siding, cbs_time_s):
+    """The siding swap needs 5 steps: with no slack the horizon starts at 3, and no prioritized plan fits."""
+    problem = Problem(siding, [0, 3], [3, 0])
+    said = []
+    plan = plan_optimal(problem, "total_distance", MilpOptions(horizon_slack_steps=0, cbs_time_s=cbs_time_s),
+                        progress=said.append)
+    assert plan.status == "optimal" and plan.value == exhaustive_optimum(problem, "total_distance", 5) == 8
+    assert plan.horizon_steps == 5 and find_conflicts(problem, plan.paths) == []
+    assert sum("growing the horizon" in s for s in said) == 2
+    fixed = plan_optimal(problem, "total_distance", MilpOptions(horizon_steps=4, cbs_time_s=cbs_time_s))
+    assert fixed.status == "infeasible" and fixed.paths is None
