@@ -106,9 +106,15 @@ def test_mvp_track_synthetic_streams_poses():
     )
     try:
         with PoseClient(endpoint) as client:
-            snap = client.wait_next(timeout_s=60)
-            assert len(snap.seen) == 6 and set(snap.poses) == set(range(6))
-            first = snap.frame
+            # the whole-frame search runs at half resolution and misses a tag in about 1 frame in 150 here
+            # (that vehicle is reported missing, and found by the next search 4 frames later): so every
+            # vehicle must be seen within the first few frames, not necessarily in the first one
+            snaps = [client.wait_next(timeout_s=60)]
+            while len(snaps) < 8 and len(snaps[-1].seen) < 6:
+                snaps.append(client.wait_next(timeout_s=30))
+            assert len(snaps[-1].seen) == 6 and set(snaps[-1].poses) == set(range(6)), snaps
+            assert all(set(s.seen) | set(s.missing) == set(range(6)) for s in snaps)
+            first = snaps[-1].frame
             snap = client.wait_next(timeout_s=30)
             assert snap.frame > first
         out, err = proc.communicate(timeout=120)
