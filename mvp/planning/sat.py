@@ -51,8 +51,9 @@ from .problem import Problem, lower_bound, objective_value
 
 __all__ = ["SatResult", "sat_total_distance", "SOLVERS"]
 
-#: pysat solver names accepted by :func:`sat_total_distance` (all support interruption).
-SOLVERS = ("glucose4", "glucose42", "cadical195", "minisat22")
+#: pysat solver names accepted by :func:`sat_total_distance`: those pysat can interrupt at a time
+#: limit (its CaDiCaL cannot be).
+SOLVERS = ("glucose4", "glucose42", "minisat22")
 
 
 @dataclass(frozen=True)
@@ -146,8 +147,9 @@ class _Formula:
         count = int(keep.sum())
         var[:, :, :m][keep] = np.arange(1, count + 1)
         self.var, self.nbr, self.top = var, nbr, count
-        self.possible = bool(np.all(var[np.arange(n), 0, problem.starts]))
-        rows: list[np.ndarray] = [var[np.arange(n), 0, problem.starts][:, None]]     # everyone at the start
+        at_start = var[np.arange(n), 0, problem.starts]
+        self.possible = bool(np.all(at_start))        # False: some robot cannot reach its goal in T steps
+        rows: list[np.ndarray] = [at_start[at_start > 0][:, None]]     # everyone at the start
         # moves: a robot at u at step t is at u or a neighbour at t + 1
         ri, rt, ru = np.nonzero(var[:, :T, :m])
         x = var[ri, rt, ru]

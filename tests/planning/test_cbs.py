@@ -31,16 +31,6 @@ def test_cbs_matches_exhaustive_search(slack, dive, small_instances):
     assert checked >= 12
 
 
-def test_cbs_with_the_optimum_as_upper_bound_proves_it(siding):
-    problem = Problem(siding, [0, 3, 4], [4, 1, 0])
-    T = lower_bound(problem, "makespan")[0] + 3
-    best = exhaustive_optimum(problem, "total_distance", T)
-    res = cbs_total_distance(problem, T, upper=best)
-    assert res.exhausted and res.paths is None and res.lower_bound == best
-    res = cbs_total_distance(problem, T, upper=best + 2)
-    assert res.optimal and objective_value(res.paths, "total_distance") == best
-
-
 def test_cbs_twenty_robots_default_grid():
     grid = HexGrid.for_arena()
     problem = random_problem(grid, 20, rng=1)

@@ -67,15 +67,21 @@ def test_unlabelled_levels_above_the_assignment_bound_match_exhaustive_search():
     assert checked >= 40 and above >= 2, (checked, above)
 
 
-def test_sat_with_the_optimum_as_upper_bound_proves_it(siding):
+@pytest.mark.parametrize("solve", [sat_total_distance, cbs_total_distance], ids=["sat", "cbs"])
+def test_the_optimum_as_upper_bound_is_proven(siding, solve):
     problem = Problem(siding, [0, 3, 4], [4, 1, 0])
     T = lower_bound(problem, "makespan")[0] + 3
     best = exhaustive_optimum(problem, "total_distance", T)
-    res = sat_total_distance(problem, T, upper=best)
+    res = solve(problem, T, upper=best)
     assert res.exhausted and res.paths is None and res.lower_bound == best
-    res = sat_total_distance(problem, T, upper=best + 2)
+    res = solve(problem, T, upper=best + 2)
     assert res.optimal and objective_value(res.paths, "total_distance") == best
-    # a lower bound given starts the levels there
+
+
+def test_sat_starts_at_the_lower_bound_given(siding):
+    problem = Problem(siding, [0, 3, 4], [4, 1, 0])
+    T = lower_bound(problem, "makespan")[0] + 3
+    best = exhaustive_optimum(problem, "total_distance", T)
     res = sat_total_distance(problem, T, lower=best)
     assert res.optimal and objective_value(res.paths, "total_distance") == best
     assert all(lv >= best for lv, _, _ in res.levels)
@@ -119,11 +125,12 @@ def test_dense_twenty_robots_optimum_meets_an_independent_bound():
     assert find_conflicts(problem, plan.paths) == []
 
 
-def test_time_limit_gives_a_valid_bound():
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_time_limit_gives_a_valid_bound(solver):
     grid = HexGrid.for_arena()
     problem = random_problem(grid, 20, rng=0)
     T = lower_bound(problem, "makespan")[0] + 2
-    res = sat_total_distance(problem, T, time_limit_s=0.05, lower=134, upper=150)
+    res = sat_total_distance(problem, T, time_limit_s=0.05, lower=134, upper=150, solver=solver)
     assert not res.optimal and not res.exhausted and res.paths is None
     assert res.levels[-1][1] == "timed out" and res.lower_bound == res.levels[-1][0] >= 134
     assert res.levels[-1][2] < 2.0        # interrupted, not run to the end
@@ -154,7 +161,7 @@ def test_sat_bad_input(siding):
     with pytest.raises(ValueError, match="time_limit_s"):
         sat_total_distance(problem, 5, time_limit_s=0)
     with pytest.raises(ValueError, match="solver must be one of"):
-        sat_total_distance(problem, 5, solver="kissat")
+        sat_total_distance(problem, 5, solver="cadical195")     # cannot be interrupted
     with pytest.raises(ValueError, match="cbs_time_s"):
         MilpOptions(cbs_time_s=np.nan)
 
