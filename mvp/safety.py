@@ -7,7 +7,10 @@ handler would). Crashes inside a control loop are handled by the fleet's and
 the radio link's context managers; this guard covers the rest.
 
 Signal handlers can only be installed from the main thread; elsewhere the guard
-still covers ``atexit`` and says so in :attr:`StopGuard.signals`.
+still covers ``atexit`` and says so in :attr:`StopGuard.signals`. A handler
+another library installed since the last guard (or ``SIG_IGN``) is chained: each
+new guard puts the stop handler back in front of it, and it still runs (or, for
+``SIG_IGN``, the signal is still ignored) after the vehicles are stopped.
 
 Example
 -------
@@ -39,24 +42,34 @@ class _Chain:
         self.guards: "weakref.WeakValueDictionary[int, StopGuard]" = weakref.WeakValueDictionary()
         self.previous: dict[int, object] = {}
         self.installed = False
+        self._handling = False
 
     def install(self) -> bool:
-        if self.installed:
-            return True
+        """Put :meth:`handle` in front of the current handlers (again, if something replaced it)."""
         if threading.current_thread() is not threading.main_thread():
-            return False
+            return self.installed
         for sig in _HANDLED:
-            self.previous[sig] = signal.getsignal(sig)
-            signal.signal(sig, self.handle)
+            current = signal.getsignal(sig)
+            if current != self.handle:
+                self.previous[sig] = current
+                signal.signal(sig, self.handle)
         self.installed = True
         return True
 
     def handle(self, signum, frame) -> None:
-        self.trigger_all()
-        previous = self.previous.get(signum)
-        if callable(previous) and previous not in (signal.default_int_handler, self.handle):
-            previous(signum, frame)
+        if self._handling:       # a chained handler that calls the one it replaced: us
             return
+        self._handling = True
+        try:
+            self.trigger_all()
+            previous = self.previous.get(signum)
+            if previous == signal.SIG_IGN:
+                return
+            if callable(previous) and previous not in (signal.default_int_handler, self.handle):
+                previous(signum, frame)
+                return
+        finally:
+            self._handling = False
         if signum == signal.SIGINT:
             raise KeyboardInterrupt
         sys.exit(128 + signum)

@@ -314,6 +314,7 @@ class _Levels:
         """Paths of a plan of value <= ``level``, False when there is none, None when the time ran out."""
         t = time.perf_counter()
         if t >= self.deadline:
+            self.levels.append((level, "timed out", 0.0))
             return None
         formula = _Formula(self.problem, self.T, level - self.shortest, self.phi, self.unit)
         ok, model = _solve(formula, self.solver, self.deadline - time.perf_counter())

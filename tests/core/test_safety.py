@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from mvp.safety import StopGuard
+from mvp.safety import _CHAIN, StopGuard
 
 CHILD = textwrap.dedent("""
     import sys, mvp
@@ -100,3 +100,32 @@ def test_signal_handler_in_process_triggers_guards():
         time.sleep(1)
     assert calls == ["stopped"]
     g.release()
+
+
+def test_a_handler_installed_after_the_first_guard_is_chained_behind_the_next():
+    """A library that replaces the SIGINT handler after one fleet existed must not silence the next fleet's
+    stop: the new guard goes back in front, and the library's handler still runs after the stop."""
+    if os.name != "posix":
+        pytest.skip("POSIX signals")
+    StopGuard(lambda: None).release()              # the chain is installed
+    before, chained = signal.getsignal(signal.SIGINT), _CHAIN.previous.get(signal.SIGINT)
+    seen = []
+
+    def library_handler(signum, frame):
+        seen.append("library")
+
+    signal.signal(signal.SIGINT, library_handler)  # replaces ours
+    try:
+        g = StopGuard(lambda: seen.append("stopped"))
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        assert seen == ["stopped", "library"] and not g.active
+        # SIG_IGN stays "ignore" after the stop: no KeyboardInterrupt
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        g = StopGuard(lambda: seen.append("stopped again"))
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        assert seen[-1] == "stopped again" and not g.active
+    finally:                                       # as it was, for the tests after this one
+        signal.signal(signal.SIGINT, before)
+        _CHAIN.previous[signal.SIGINT] = chained

@@ -280,8 +280,21 @@ def test_child_process_stops_the_vehicles(pty_pair, mode, sig, codes):
     assert kinds[first_final_stop:] == ["stop"] * 3, kinds[-6:]
 
 
+@pytest.fixture
+def plain_sigint(monkeypatch):
+    """SIGINT as in a plain Python program, whatever earlier tests installed: the stop chain in front of
+    Python's default handler (which raises KeyboardInterrupt)."""
+    from mvp.safety import _CHAIN
+
+    before = signal.getsignal(signal.SIGINT)
+    monkeypatch.setitem(_CHAIN.previous, signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, _CHAIN.handle)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
 @pytest.mark.parametrize("vehicles", [3, 40])   # one thrust frame; two frames in one write
-def test_ctrl_c_in_the_middle_of_a_frame_still_stops(pty_pair, vehicles):
+def test_ctrl_c_in_the_middle_of_a_frame_still_stops(pty_pair, vehicles, plain_sigint):
     """SIGINT between two chunks of a frame's write (pyserial writes in a loop): the stop frames the
     handler sends follow half a frame on the wire. The receiver's resync must find them, and no
     thrust frame may come after them (the rest of the interrupted write is never sent)."""
