@@ -126,7 +126,8 @@ class MilpOptions:
     cbs_time_s : float
         Time for conflict-based search before the satisfiability levels, seconds (>= 0).
     repair_time_s : float
-        Time kept back at the end for improving the fallback plan by re-planning
+        Time kept back at the end (at most half of what is left after the
+        conflict-based search) for improving the fallback plan by re-planning
         groups of robots (:mod:`mvp.planning.repair`) when the levels are not done
         by then, seconds (>= 0).
     """
@@ -608,7 +609,7 @@ def _total_distance_search(problem, heur, T, lb, opts, done, say, remaining):
         if res.optimal or res.exhausted:
             return proved(res.paths, "conflict-based search") if res.optimal or paths is not None else None
         lb = max(lb, res.lower_bound)
-    sat_time = remaining() - opts.repair_time_s
+    sat_time = remaining() - min(opts.repair_time_s, 0.5 * remaining())   # the repair keeps at most half back
     if sat_time > 0:
         sat = sat_total_distance(problem, T, time_limit_s=sat_time, upper=value, lower=lb, progress=say)
         if sat.optimal or sat.exhausted:
