@@ -73,8 +73,10 @@ class SatResult:
     exhausted : bool
         True when every value below ``upper`` is infeasible: the plan behind
         ``upper`` is optimal (without ``upper``: there is no plan of ``T`` steps).
-    levels : list of (int, str, float)
-        Each value level asked: the value, "sat" / "unsat" / "timed out", seconds.
+    levels : list of (int or None, str, float)
+        Each value level asked: the value (None for the formula without a cost
+        constraint, asked first when there is no ``upper``), "sat" / "unsat" /
+        "timed out", seconds.
     """
 
     paths: np.ndarray | None
@@ -128,7 +130,8 @@ def _at_most_one(groups: list[np.ndarray], top: int) -> tuple[list[np.ndarray], 
 class _Formula:
     """The clauses of one level and the variable numbering to read a plan back."""
 
-    def __init__(self, problem: Problem, horizon: int, excess: int, phi: np.ndarray, unit: int) -> None:
+    def __init__(self, problem: Problem, horizon: int, excess: int | None, phi: np.ndarray, unit: int) -> None:
+        """``excess``: the excess moves allowed (None: no cost constraint at all, any plan)."""
         from pysat.card import CardEnc, EncType
 
         grid = problem.grid
@@ -141,7 +144,9 @@ class _Formula:
         ds = np.stack([grid.distances_from(int(s)) for s in problem.starts])
         phi_s = phi[np.arange(n), problem.starts]
         steps = np.arange(T + 1)[None, :, None]
-        reach = (ds >= 0) & (phi >= 0) & (ds + phi <= (phi_s + excess)[:, None])
+        reach = (ds >= 0) & (phi >= 0)
+        if excess is not None:
+            reach &= ds + phi <= (phi_s + excess)[:, None]
         keep = reach[:, None, :] & (ds[:, None, :] <= steps) & (phi[:, None, :] <= T - steps)
         var = np.zeros((n, T + 1, m + 1), dtype=np.int64)   # 0: no variable (the robot cannot be there then)
         count = int(keep.sum())
@@ -171,7 +176,7 @@ class _Formula:
         amo, self.top = _at_most_one(groups, self.top)
         rows.extend(amo)
         # cost: a unit of excess per robot, step and unit, implied by the arcs that have it
-        units = (1 + phi[ri[p], w] - phi[ri[p], ru[p]]) // unit
+        units = (1 + phi[ri[p], w] - phi[ri[p], ru[p]]) // unit if excess is not None else np.zeros(0, np.int64)
         costs = []
         for level in range(int(units.max(initial=0))):
             q = np.flatnonzero(units > level)
@@ -181,13 +186,13 @@ class _Formula:
             self.top += len(uniq)
             costs.extend(lit.tolist())
             rows.append(np.stack([-x[p[q]], -nxt[p[q], k[q]], lit[inv]], axis=1))
-        bound = excess // unit
+        bound = None if excess is None else excess // unit
         clauses = lists
         for r in rows:
             clauses.extend(r.tolist())
         if bound == 0:
             clauses.extend([-c] for c in costs)
-        elif len(costs) > bound:
+        elif bound is not None and len(costs) > bound:
             enc = CardEnc.atmost(costs, bound, top_id=self.top, encoding=EncType.seqcounter)
             self.top = max(self.top, enc.nv)
             clauses.extend(enc.clauses)
@@ -282,7 +287,7 @@ def sat_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
     best = None
     if upper is None:
         # is there any plan at all?  Its value is then the upper bound (no robot moves more than once a step)
-        found = run.ask(problem.num_robots * run.T)
+        found = run.ask(None)
         if found is None or found is False:
             return SatResult(None, False, level, found is False, run.levels)
         best = found
@@ -310,17 +315,20 @@ class _Levels:
         self.shortest = int(self.phi[np.arange(problem.num_robots), problem.starts].sum())
         self.levels: list = []
 
-    def ask(self, level: int):
-        """Paths of a plan of value <= ``level``, False when there is none, None when the time ran out."""
+    def ask(self, level: int | None):
+        """Paths of a plan of value <= ``level`` (None: of any value), False when there is none, None when
+        the time ran out."""
         t = time.perf_counter()
         if t >= self.deadline:
             self.levels.append((level, "timed out", 0.0))
             return None
-        formula = _Formula(self.problem, self.T, level - self.shortest, self.phi, self.unit)
+        formula = _Formula(self.problem, self.T, None if level is None else level - self.shortest, self.phi,
+                           self.unit)
         ok, model = _solve(formula, self.solver, self.deadline - time.perf_counter())
         verdict = {True: "sat", False: "unsat", None: "timed out"}[ok]
         self.levels.append((level, verdict, time.perf_counter() - t))
-        self.say(f"total_distance: satisfiability, value <= {level} within {self.T} steps: {verdict} "
+        self.say(f"total_distance: satisfiability, {'any value' if level is None else f'value <= {level}'} "
+                 f"within {self.T} steps: {verdict} "
                  f"({formula.top} variables, {len(formula.clauses)} clauses, {time.perf_counter() - t:.3f} s)")
         if ok is None:
             return None

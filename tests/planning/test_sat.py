@@ -32,7 +32,8 @@ def test_sat_matches_exhaustive_search(slack, labelled, small_instances, sitting
         assert res.paths.shape == (problem.num_robots, T + 1)
         assert objective_value(res.paths, "total_distance") == ref == res.lower_bound, (k, ref, res.levels)
         # every level asked below the optimum was unsatisfiable, every other one satisfiable
-        assert all((v == "unsat") == (lv < ref) for lv, v, _ in res.levels), (k, ref, res.levels)
+        assert res.levels[0][0] is None      # no upper bound given: any plan first
+        assert all((v == "unsat") == (lv < ref) for lv, v, _ in res.levels[1:]), (k, ref, res.levels)
         unsat_levels += sum(v == "unsat" for _, v, _ in res.levels)
         checked += 1
     assert checked >= 20
@@ -84,7 +85,7 @@ def test_sat_starts_at_the_lower_bound_given(siding):
     best = exhaustive_optimum(problem, "total_distance", T)
     res = sat_total_distance(problem, T, lower=best)
     assert res.optimal and objective_value(res.paths, "total_distance") == best
-    assert all(lv >= best for lv, _, _ in res.levels)
+    assert all(lv >= best for lv, _, _ in res.levels[1:])
 
 
 def test_sat_no_plan_in_too_short_a_horizon(siding):
