@@ -25,7 +25,11 @@ bound it is optimal and no integer program is solved at all. It is also the
 fallback when the time limit strikes.
 
 *Levels.* Makespan: ``T`` is tried upward from its lower bound; the first
-feasible ``T`` is optimal. Distance objectives: value levels ``L`` upward from
+feasible ``T`` is optimal. With ``use_search`` (default) each ``T`` is a question
+for the SAT solver (:func:`mvp.planning.sat.sat_any_plan`: a pure feasibility
+question, where clause learning beats HiGHS; on 20 robots it finds in 0.2 s
+13-step plans the program did not find in 60 s), and the plan found is then
+given fewer moves in the same horizon. Distance objectives: value levels ``L`` upward from
 the lower bound (in steps of 2 for total distance on a bipartite grid such as
 the honeycomb, where path lengths keep their parity). Every plan of value
 ``<= L`` keeps each robot within a move budget (MinMaxDist: ``moves_i <= L``;
@@ -84,7 +88,7 @@ from .cbs import cbs_total_distance
 from .prioritized import plan_prioritized
 from .problem import Plan, Problem, check_objective, lower_bound, objective_value
 from .repair import improve_total_distance
-from .sat import sat_total_distance
+from .sat import sat_any_plan, sat_total_distance
 
 __all__ = ["MilpOptions", "plan_optimal", "build_program"]
 
@@ -122,7 +126,8 @@ class MilpOptions:
         Labelled total distance: prove the optimum by conflict-based search
         (:mod:`mvp.planning.cbs`) and then satisfiability levels
         (:mod:`mvp.planning.sat`) instead of the integer program (whose linear
-        relaxation is weak for this objective: waiting is free).
+        relaxation is weak for this objective: waiting is free). Makespan
+        (labelled or not): ask the SAT solver for each horizon instead of the program.
     cbs_time_s : float
         Time for conflict-based search before the satisfiability levels, seconds (>= 0).
     repair_time_s : float
@@ -488,6 +493,8 @@ def plan_optimal(problem: Problem, objective: str = "minmax_distance", options: 
             edges = np.union1d(edges, sorted(sw))
         raise RuntimeError("unreachable")
 
+    if objective == "makespan" and opts.use_search and opts.prune and opts.use_heuristic:
+        return _makespan_search(problem, heur, lb_time, max_h, opts, done, say, remaining)
     if objective == "makespan":
         upper = heur.value if heur is not None else max_h + 1
         for T in range(lb_time, min(upper, max_h + 1)):
@@ -627,6 +634,46 @@ def _total_distance_search(problem, heur, T, lb, opts, done, say, remaining):
     if value <= lb:
         return done("optimal", _trim(paths), value, value, T, "the improved plan meets the lower bound")
     return done("feasible", _trim(paths), value, lb, T, "time limit: best plan found so far")
+
+
+def _makespan_search(problem, heur, lb_time, max_h, opts, done, say, remaining):
+    """Makespan: the shortest horizon with any plan, each asked of the SAT solver from the lower bound up.
+
+    A plan of no cost may wander, so it is then given fewer total moves in the same horizon (the
+    program's tie-break; the makespan stays optimal): the total-distance levels for ``cbs_time_s``,
+    and if they are not done the repair search for ``repair_time_s`` (on the goals the plan reached).
+    """
+    upper = heur.value if heur is not None else max_h + 1
+    lb = lb_time
+    for T in range(lb_time, min(upper, max_h + 1)):
+        verdict, paths = sat_any_plan(problem, T, time_limit_s=max(1e-3, remaining()), progress=say)
+        if verdict == "unsat":
+            lb = T + 1
+            say(f"makespan: no plan in {T} steps")
+            continue
+        if verdict == "timed out":
+            break
+        value = objective_value(paths, "total_distance")
+        settled = False        # the fewest moves in T steps found (or the plan proven to have them)
+        if remaining() > 0 and opts.cbs_time_s > 0:
+            fewer = sat_total_distance(problem, T, time_limit_s=min(opts.cbs_time_s, remaining()), upper=value)
+            paths = fewer.paths if fewer.optimal else paths
+            settled = fewer.optimal or fewer.exhausted
+        if not settled and remaining() > 0 and opts.repair_time_s > 0:
+            fixed = problem if problem.labelled else Problem(problem.grid, problem.starts, paths[:, -1])
+            paths = improve_total_distance(fixed, paths, T, time_limit_s=min(opts.repair_time_s, remaining()),
+                                           rng=opts.seed)
+        say(f"makespan: {T} steps, {value} -> {objective_value(paths, 'total_distance')} total moves")
+        paths = _tidy(paths)
+        return done("optimal", paths, objective_value(paths, "makespan"), T, T,
+                    "smallest feasible horizon (satisfiability)")
+    if heur is not None:
+        status = "optimal" if heur.value <= lb else "feasible"
+        return done(status, heur.paths, heur.value, lb, heur.paths.shape[1] - 1,
+                    "every shorter horizon is infeasible" if status == "optimal" else "time limit: prioritized plan")
+    if remaining() <= 0:
+        return done("timed_out", None, None, lb, lb, f"time limit {opts.time_limit_s} s reached without a plan")
+    return done("infeasible", None, None, lb, max_h, f"no plan within {max_h} steps")
 
 
 def _naive_distance(problem, objective, T, max_h, lb, opts, solve, done, say, remaining):

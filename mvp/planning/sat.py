@@ -49,7 +49,7 @@ import numpy as np
 
 from .problem import Problem, lower_bound, objective_value
 
-__all__ = ["SatResult", "sat_total_distance", "SOLVERS"]
+__all__ = ["SatResult", "sat_any_plan", "sat_total_distance", "SOLVERS"]
 
 #: pysat solver names accepted by :func:`sat_total_distance`: those pysat can interrupt at a time
 #: limit (its CaDiCaL cannot be).
@@ -274,12 +274,7 @@ def sat_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
     -------
     SatResult
     """
-    if not (isinstance(horizon_steps, (int, np.integer)) and horizon_steps >= 1):
-        raise ValueError(f"horizon_steps must be an integer >= 1; got {horizon_steps!r}")
-    if not time_limit_s > 0:
-        raise ValueError(f"time_limit_s must be > 0 seconds; got {time_limit_s!r}")
-    if solver not in SOLVERS:
-        raise ValueError(f"solver must be one of {SOLVERS}; got {solver!r}")
+    _check(horizon_steps, time_limit_s, solver)
     run = _Levels(problem, int(horizon_steps), solver, time.perf_counter() + time_limit_s,
                   progress if progress is not None else (lambda msg: None))
     start = max(lower_bound(problem, "total_distance")[0], run.shortest if lower is None else int(lower))
@@ -302,6 +297,29 @@ def sat_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
     if best is not None:
         return SatResult(best, True, upper, False, run.levels)
     return SatResult(None, False, upper, True, run.levels)
+
+
+def sat_any_plan(problem: Problem, horizon_steps: int, time_limit_s: float = 10.0, solver: str = "glucose4",
+                 progress: Callable[[str], None] | None = None) -> tuple[str, np.ndarray | None]:
+    """Any plan of exactly ``horizon_steps`` steps (no cost constraint): the makespan question.
+
+    Returns ``("sat", paths)``, ``("unsat", None)`` (proven: no plan that short) or
+    ``("timed out", None)``. Labelled or unlabelled; arguments as :func:`sat_total_distance`.
+    """
+    _check(horizon_steps, time_limit_s, solver)
+    run = _Levels(problem, int(horizon_steps), solver, time.perf_counter() + time_limit_s,
+                  progress if progress is not None else (lambda msg: None))
+    found = run.ask(None)
+    return ("timed out", None) if found is None else ("unsat", None) if found is False else ("sat", found)
+
+
+def _check(horizon_steps, time_limit_s, solver) -> None:
+    if not (isinstance(horizon_steps, (int, np.integer)) and horizon_steps >= 1):
+        raise ValueError(f"horizon_steps must be an integer >= 1; got {horizon_steps!r}")
+    if not time_limit_s > 0:
+        raise ValueError(f"time_limit_s must be > 0 seconds; got {time_limit_s!r}")
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {SOLVERS}; got {solver!r}")
 
 
 class _Levels:

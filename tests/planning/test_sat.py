@@ -7,7 +7,7 @@ from mvp.arena import Arena
 from mvp.planning import HexGrid, MilpOptions, Problem, find_conflicts, lower_bound, objective_value, plan_optimal
 from mvp.planning.cbs import cbs_total_distance
 from mvp.planning.exhaustive import exhaustive_optimum
-from mvp.planning.sat import SOLVERS, sat_total_distance
+from mvp.planning.sat import SOLVERS, sat_any_plan, sat_total_distance
 from mvp.planning.scenarios import random_problem
 
 
@@ -179,3 +179,39 @@ def test_plan_optimal_grows_the_horizon_until_a_plan_exists(siding, cbs_time_s):
     assert sum("growing the horizon" in s for s in said) == 2
     fixed = plan_optimal(problem, "total_distance", MilpOptions(horizon_steps=4, cbs_time_s=cbs_time_s))
     assert fixed.status == "infeasible" and fixed.paths is None
+
+
+@pytest.mark.parametrize("labelled", [True, False])
+def test_makespan_by_satisfiability_matches_exhaustive_search(labelled, small_instances, sitting_instances):
+    checked = 0
+    for k, problem in enumerate(small_instances + sitting_instances):
+        problem = Problem(problem.grid, problem.starts, problem.goals, labelled=labelled)
+        try:
+            ref = exhaustive_optimum(problem, "makespan", lower_bound(problem, "makespan")[0] + 6,
+                                     max_states=200_000)
+        except ValueError:
+            continue
+        if ref is None:
+            continue
+        if ref > 0:
+            assert sat_any_plan(problem, ref - 1 if ref > 1 else 1)[0] == ("unsat" if ref > 1 else "sat"), k
+        verdict, paths = sat_any_plan(problem, max(ref, 1))
+        assert verdict == "sat" and find_conflicts(problem, paths) == [], k
+        plan = plan_optimal(problem, "makespan")
+        assert plan.status == "optimal" and plan.value == ref and find_conflicts(problem, plan.paths) == [], k
+        checked += 1
+    assert checked >= 20
+
+
+def test_makespan_twenty_robots_where_the_program_timed_out():
+    """Seeds 6 and 8: HiGHS found no 13-step plan in 60 s; the SAT solver does, and 13 is the lower bound
+    (the longest shortest path), so it is optimal by itself. The plan is also given fewer moves."""
+    grid = HexGrid.for_arena()
+    for seed in (6, 8):
+        problem = random_problem(grid, 20, rng=seed)
+        verdict, raw = sat_any_plan(problem, 13)
+        assert verdict == "sat"
+        plan = plan_optimal(problem, "makespan", MilpOptions(time_limit_s=60))
+        assert plan.status == "optimal" and plan.value == 13 == lower_bound(problem, "makespan")[0]
+        assert find_conflicts(problem, plan.paths) == []
+        assert plan.moves().sum() < objective_value(raw, "total_distance")
