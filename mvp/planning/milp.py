@@ -29,7 +29,9 @@ feasible ``T`` is optimal. With ``use_search`` (default) each ``T`` is a questio
 for the SAT solver (:func:`mvp.planning.sat.sat_any_plan`: a pure feasibility
 question, where clause learning beats HiGHS; on 20 robots it finds in 0.2 s
 13-step plans the program did not find in 60 s), and the plan found is then
-given fewer moves in the same horizon. Distance objectives: value levels ``L`` upward from
+given fewer moves in the same horizon. MinMaxDist, likewise: each value level
+is asked of the SAT solver with a move budget per robot
+(:func:`mvp.planning.sat.sat_minmax_distance`). Distance objectives in the program: value levels ``L`` upward from
 the lower bound (in steps of 2 for total distance on a bipartite grid such as
 the honeycomb, where path lengths keep their parity). Every plan of value
 ``<= L`` keeps each robot within a move budget (MinMaxDist: ``moves_i <= L``;
@@ -88,7 +90,7 @@ from .cbs import cbs_total_distance
 from .prioritized import plan_prioritized
 from .problem import Plan, Problem, check_objective, lower_bound, objective_value
 from .repair import improve_total_distance
-from .sat import sat_any_plan, sat_total_distance
+from .sat import sat_any_plan, sat_minmax_distance, sat_total_distance
 
 __all__ = ["MilpOptions", "plan_optimal", "build_program"]
 
@@ -127,7 +129,8 @@ class MilpOptions:
         (:mod:`mvp.planning.cbs`) and then satisfiability levels
         (:mod:`mvp.planning.sat`) instead of the integer program (whose linear
         relaxation is weak for this objective: waiting is free). Makespan
-        (labelled or not): ask the SAT solver for each horizon instead of the program.
+        (labelled or not): ask the SAT solver for each horizon instead of the program;
+        MinMaxDist: ask it for each value level (when the prioritized plan fits the horizon).
     cbs_time_s : float
         Time for conflict-based search before the satisfiability levels, seconds (>= 0).
     repair_time_s : float
@@ -530,6 +533,9 @@ def plan_optimal(problem: Problem, objective: str = "minmax_distance", options: 
     if not opts.prune:
         return _naive_distance(problem, objective, T, max_h, lb, opts, solve, done, say, remaining)
     step = 2 if (objective == "total_distance" and grid.is_bipartite()) else 1
+    if (objective == "minmax_distance" and opts.use_search and heur is not None
+            and heur.paths.shape[1] - 1 <= T):
+        return _minmax_search(problem, heur, T, lb, done, say, remaining)
     if _use_search(problem, objective, opts):
         first = heur if heur is not None and heur.paths.shape[1] - 1 <= T else None
         while True:
@@ -634,6 +640,19 @@ def _total_distance_search(problem, heur, T, lb, opts, done, say, remaining):
     if value <= lb:
         return done("optimal", _trim(paths), value, value, T, "the improved plan meets the lower bound")
     return done("feasible", _trim(paths), value, lb, T, "time limit: best plan found so far")
+
+
+def _minmax_search(problem, heur, T, lb, done, say, remaining):
+    """MinMaxDist within ``T`` steps: SAT levels (a move budget per robot) from the lower bound up."""
+    sat = sat_minmax_distance(problem, T, time_limit_s=max(1e-3, remaining()), upper=heur.value, lower=lb,
+                              progress=say)
+    if sat.optimal:
+        paths = _tidy(sat.paths)
+        v = objective_value(paths, "minmax_distance")
+        return done("optimal", paths, v, v, T, f"optimal within {T} steps (satisfiability)")
+    if sat.exhausted:
+        return done("optimal", heur.paths, heur.value, heur.value, T, "every smaller value is unsatisfiable")
+    return done("feasible", heur.paths, heur.value, max(lb, sat.lower_bound), T, "time limit: best plan found so far")
 
 
 def _makespan_search(problem, heur, lb_time, max_h, opts, done, say, remaining):

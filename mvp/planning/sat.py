@@ -27,6 +27,12 @@ distance, ``e = L - sum d_i`` the *excess* moves allowed):
   literal per robot, step and unit of excess. On a bipartite grid (the honeycomb)
   every move is towards or away, and one literal counts a move away as 2.
 
+The same formula answers the other objectives: without the cost constraint it
+is the makespan question "is there any plan of ``T`` steps?"
+(:func:`sat_any_plan`), and with one cardinality constraint per robot
+(``moves_i <= L``, i.e. at most ``L - d_i`` excess) it is MinMaxDist's level ``L``
+(:func:`sat_minmax_distance`).
+
 Unlabelled problems use the distance to the nearest goal in place of
 ``dist(v, goal_i)`` (the moves of a path still add up the same way, ending on
 whichever goal), and the vertex constraint at step ``T`` puts one robot on each goal.
@@ -49,7 +55,7 @@ import numpy as np
 
 from .problem import Problem, lower_bound, objective_value
 
-__all__ = ["SatResult", "sat_any_plan", "sat_total_distance", "SOLVERS"]
+__all__ = ["SatResult", "sat_any_plan", "sat_minmax_distance", "sat_total_distance", "SOLVERS"]
 
 #: pysat solver names accepted by :func:`sat_total_distance`: those pysat can interrupt at a time
 #: limit (its CaDiCaL cannot be).
@@ -130,8 +136,9 @@ def _at_most_one(groups: list[np.ndarray], top: int) -> tuple[list[np.ndarray], 
 class _Formula:
     """The clauses of one level and the variable numbering to read a plan back."""
 
-    def __init__(self, problem: Problem, horizon: int, excess: int | None, phi: np.ndarray, unit: int) -> None:
-        """``excess``: the excess moves allowed (None: no cost constraint at all, any plan)."""
+    def __init__(self, problem: Problem, horizon: int, excess, phi: np.ndarray, unit: int) -> None:
+        """``excess``: the excess moves allowed in all (int), to each robot ((n,) array: MinMaxDist), or
+        None (no cost constraint at all: any plan)."""
         from pysat.card import CardEnc, EncType
 
         grid = problem.grid
@@ -177,7 +184,7 @@ class _Formula:
         rows.extend(amo)
         # cost: a unit of excess per robot, step and unit, implied by the arcs that have it
         units = (1 + phi[ri[p], w] - phi[ri[p], ru[p]]) // unit if excess is not None else np.zeros(0, np.int64)
-        costs = []
+        costs, cost_robot = [], []
         for level in range(int(units.max(initial=0))):
             q = np.flatnonzero(units > level)
             key = ri[p[q]] * (T + 1) + rt[p[q]]
@@ -185,17 +192,26 @@ class _Formula:
             lit = self.top + 1 + np.arange(len(uniq))
             self.top += len(uniq)
             costs.extend(lit.tolist())
+            cost_robot.extend((uniq // (T + 1)).tolist())
             rows.append(np.stack([-x[p[q]], -nxt[p[q], k[q]], lit[inv]], axis=1))
-        bound = None if excess is None else excess // unit
         clauses = lists
         for r in rows:
             clauses.extend(r.tolist())
-        if bound == 0:
-            clauses.extend([-c] for c in costs)
-        elif bound is not None and len(costs) > bound:
-            enc = CardEnc.atmost(costs, bound, top_id=self.top, encoding=EncType.seqcounter)
-            self.top = max(self.top, enc.nv)
-            clauses.extend(enc.clauses)
+        if excess is None:
+            budgets = []
+        elif np.ndim(excess) == 0:
+            budgets = [(costs, int(excess) // unit)]
+        else:                                   # one budget per robot
+            of = np.asarray(cost_robot, dtype=np.int64)
+            lits = np.asarray(costs, dtype=np.int64)
+            budgets = [(lits[of == i].tolist(), int(excess[i]) // unit) for i in range(n)]
+        for group, bound in budgets:
+            if bound <= 0:
+                clauses.extend([-c] for c in group)
+            elif len(group) > bound:
+                enc = CardEnc.atmost(group, bound, top_id=self.top, encoding=EncType.seqcounter)
+                self.top = max(self.top, enc.nv)
+                clauses.extend(enc.clauses)
         self.clauses = clauses
 
     def paths(self, model: list[int], starts: np.ndarray) -> np.ndarray:
@@ -276,27 +292,26 @@ def sat_total_distance(problem: Problem, horizon_steps: int, time_limit_s: float
     """
     _check(horizon_steps, time_limit_s, solver)
     run = _Levels(problem, int(horizon_steps), solver, time.perf_counter() + time_limit_s,
-                  progress if progress is not None else (lambda msg: None))
+                  progress if progress is not None else (lambda msg: None), "total_distance")
     start = max(lower_bound(problem, "total_distance")[0], run.shortest if lower is None else int(lower))
     level = run.shortest + run.unit * -(-(start - run.shortest) // run.unit)   # the first value of the right parity
-    best = None
-    if upper is None:
-        # is there any plan at all?  Its value is then the upper bound (no robot moves more than once a step)
-        found = run.ask(None)
-        if found is None or found is False:
-            return SatResult(None, False, level, found is False, run.levels)
-        best = found
-        upper = objective_value(found, "total_distance")
-    while level < upper:
-        found = run.ask(level)
-        if found is None:
-            return SatResult(best, False, level, False, run.levels)
-        if found is not False:
-            return SatResult(found, True, objective_value(found, "total_distance"), False, run.levels)
-        level += run.unit
-    if best is not None:
-        return SatResult(best, True, upper, False, run.levels)
-    return SatResult(None, False, upper, True, run.levels)
+    return run.search(level, run.unit, upper)
+
+
+def sat_minmax_distance(problem: Problem, horizon_steps: int, time_limit_s: float = 10.0,
+                        upper: int | None = None, lower: int | None = None, solver: str = "glucose4",
+                        progress: Callable[[str], None] | None = None) -> SatResult:
+    """Minimum MinMaxDist (the most moves of any robot) among plans of exactly ``horizon_steps`` steps, by SAT.
+
+    Level ``L`` gives each robot its own cardinality constraint, ``moves_i <= L``
+    (``L - d_i`` excess). Arguments and result as :func:`sat_total_distance`, with
+    values and bounds in MinMaxDist.
+    """
+    _check(horizon_steps, time_limit_s, solver)
+    run = _Levels(problem, int(horizon_steps), solver, time.perf_counter() + time_limit_s,
+                  progress if progress is not None else (lambda msg: None), "minmax_distance")
+    start = lower_bound(problem, "minmax_distance")[0]
+    return run.search(max(start, start if lower is None else int(lower)), 1, upper)
 
 
 def sat_any_plan(problem: Problem, horizon_steps: int, time_limit_s: float = 10.0, solver: str = "glucose4",
@@ -326,12 +341,34 @@ class _Levels:
     """One instance's levels: the potential, the step between values, the deadline and the record."""
 
     def __init__(self, problem: Problem, horizon: int, solver: str, deadline: float,
-                 say: Callable[[str], None]) -> None:
+                 say: Callable[[str], None], objective: str = "total_distance") -> None:
         self.problem, self.T, self.solver, self.deadline, self.say = problem, horizon, solver, deadline, say
+        self.objective = objective
         self.phi = _potential(problem)
         self.unit = _unit(problem, self.phi)
-        self.shortest = int(self.phi[np.arange(problem.num_robots), problem.starts].sum())
+        self.phi_s = self.phi[np.arange(problem.num_robots), problem.starts]
+        self.shortest = int(self.phi_s.sum())
         self.levels: list = []
+
+    def search(self, level: int, step: int, upper: int | None) -> SatResult:
+        """Levels ``level``, ``level + step``, ... below ``upper`` (without it, any plan first sets it)."""
+        best = None
+        if upper is None:
+            found = self.ask(None)
+            if found is None or found is False:
+                return SatResult(None, False, level, found is False, self.levels)
+            best = found
+            upper = objective_value(found, self.objective)
+        while level < upper:
+            found = self.ask(level)
+            if found is None:
+                return SatResult(best, False, level, False, self.levels)
+            if found is not False:
+                return SatResult(found, True, objective_value(found, self.objective), False, self.levels)
+            level += step
+        if best is not None:
+            return SatResult(best, True, upper, False, self.levels)
+        return SatResult(None, False, upper, True, self.levels)
 
     def ask(self, level: int | None):
         """Paths of a plan of value <= ``level`` (None: of any value), False when there is none, None when
@@ -340,12 +377,13 @@ class _Levels:
         if t >= self.deadline:
             self.levels.append((level, "timed out", 0.0))
             return None
-        formula = _Formula(self.problem, self.T, None if level is None else level - self.shortest, self.phi,
-                           self.unit)
+        excess = None if level is None else (level - self.phi_s if self.objective == "minmax_distance"
+                                             else level - self.shortest)
+        formula = _Formula(self.problem, self.T, excess, self.phi, self.unit)
         ok, model = _solve(formula, self.solver, self.deadline - time.perf_counter())
         verdict = {True: "sat", False: "unsat", None: "timed out"}[ok]
         self.levels.append((level, verdict, time.perf_counter() - t))
-        self.say(f"total_distance: satisfiability, {'any value' if level is None else f'value <= {level}'} "
+        self.say(f"{self.objective}: satisfiability, {'any value' if level is None else f'value <= {level}'} "
                  f"within {self.T} steps: {verdict} "
                  f"({formula.top} variables, {len(formula.clauses)} clauses, {time.perf_counter() - t:.3f} s)")
         if ok is None:

@@ -7,7 +7,7 @@ from mvp.arena import Arena
 from mvp.planning import HexGrid, MilpOptions, Problem, find_conflicts, lower_bound, objective_value, plan_optimal
 from mvp.planning.cbs import cbs_total_distance
 from mvp.planning.exhaustive import exhaustive_optimum
-from mvp.planning.sat import SOLVERS, sat_any_plan, sat_total_distance
+from mvp.planning.sat import SOLVERS, sat_any_plan, sat_minmax_distance, sat_total_distance
 from mvp.planning.scenarios import random_problem
 
 
@@ -215,3 +215,44 @@ def test_makespan_twenty_robots_where_the_program_timed_out():
         assert plan.status == "optimal" and plan.value == 13 == lower_bound(problem, "makespan")[0]
         assert find_conflicts(problem, plan.paths) == []
         assert plan.moves().sum() < objective_value(raw, "total_distance")
+
+
+@pytest.mark.parametrize("labelled", [True, False])
+@pytest.mark.parametrize("slack", [0, 2])
+def test_minmax_distance_levels_match_exhaustive_search(labelled, slack, small_instances, sitting_instances):
+    checked = 0
+    for k, problem in enumerate(small_instances + sitting_instances):
+        problem = Problem(problem.grid, problem.starts, problem.goals, labelled=labelled)
+        T = max(1, lower_bound(problem, "makespan")[0]) + slack
+        try:
+            ref = exhaustive_optimum(problem, "minmax_distance", T, max_states=200_000)
+        except ValueError:
+            continue
+        res = sat_minmax_distance(problem, T)
+        if ref is None:
+            assert res.exhausted and res.paths is None, k
+            continue
+        assert res.optimal and find_conflicts(problem, res.paths) == [], k
+        assert objective_value(res.paths, "minmax_distance") == res.lower_bound == ref, (k, res.levels)
+        assert all((v == "unsat") == (lv < ref) for lv, v, _ in res.levels[1:]), (k, ref, res.levels)
+        checked += 1
+    assert checked >= 20
+
+
+def test_minmax_distance_above_its_bound(siding):
+    """The siding swap: both robots need 3 moves, but one must duck into the siding (5 moves)."""
+    problem = Problem(siding, [0, 3], [3, 0])
+    for T in (5, 7):
+        res = sat_minmax_distance(problem, T, upper=7)
+        assert res.optimal and objective_value(res.paths, "minmax_distance") == 5
+        assert [(lv, v) for lv, v, _ in res.levels] == [(3, "unsat"), (4, "unsat"), (5, "sat")]
+        assert exhaustive_optimum(problem, "minmax_distance", T) == 5
+
+
+def test_minmax_distance_twenty_robots_where_the_program_timed_out():
+    """Seed 9: in 4 s HiGHS had a plan of 12 and the bound 11; the SAT level 11 is satisfiable, and 11
+    is the lower bound (the longest shortest path), so the plan is optimal by itself."""
+    problem = random_problem(HexGrid.for_arena(), 20, rng=9)
+    plan = plan_optimal(problem, "minmax_distance", MilpOptions(time_limit_s=60))
+    assert plan.status == "optimal" and plan.value == 11 == lower_bound(problem, "minmax_distance")[0]
+    assert find_conflicts(problem, plan.paths) == [] and "satisfiability" in plan.message
