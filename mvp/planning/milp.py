@@ -496,21 +496,26 @@ def plan_optimal(problem: Problem, objective: str = "minmax_distance", options: 
             edges = np.union1d(edges, sorted(sw))
         raise RuntimeError("unreachable")
 
-    if objective == "makespan" and opts.use_search and opts.prune and opts.use_heuristic:
-        return _makespan_search(problem, heur, lb_time, max_h, opts, done, say, remaining)
     if objective == "makespan":
-        upper = heur.value if heur is not None else max_h + 1
-        for T in range(lb_time, min(upper, max_h + 1)):
+        by_sat = opts.use_search and opts.prune and opts.use_heuristic
+
+        def program_plan(T):
             prog = build_program(problem, objective, T, prune=opts.prune)
             if prog is None:
-                lb = max(lb, T + 1)
-                continue
+                return "unsat", None
             status, paths, _ = solve(prog, secondary_gap=0.1, feasibility_only=True)
             if paths is not None:
+                return "sat", paths
+            return ("unsat" if status == "infeasible" else "timed out"), None
+
+        upper = heur.value if heur is not None else max_h + 1
+        for T in range(lb_time, min(upper, max_h + 1)):
+            verdict, paths = (_makespan_by_sat(problem, T, opts, say, remaining) if by_sat else program_plan(T))
+            if verdict == "sat":
                 paths = _tidy(paths)
                 return done("optimal", paths, objective_value(paths, objective), T, T,
-                            "smallest feasible horizon")
-            if status == "infeasible":
+                            "smallest feasible horizon" + (" (satisfiability)" if by_sat else ""))
+            if verdict == "unsat":
                 lb = max(lb, T + 1)
                 say(f"makespan: no plan in {T} steps")
                 continue
@@ -655,44 +660,28 @@ def _minmax_search(problem, heur, T, lb, done, say, remaining):
     return done("feasible", heur.paths, heur.value, max(lb, sat.lower_bound), T, "time limit: best plan found so far")
 
 
-def _makespan_search(problem, heur, lb_time, max_h, opts, done, say, remaining):
-    """Makespan: the shortest horizon with any plan, each asked of the SAT solver from the lower bound up.
+def _makespan_by_sat(problem, T, opts, say, remaining):
+    """("sat", paths) of a plan of ``T`` steps, ("unsat", None) or ("timed out", None), by the SAT solver.
 
     A plan of no cost may wander, so it is then given fewer total moves in the same horizon (the
-    program's tie-break; the makespan stays optimal): the total-distance levels for ``cbs_time_s``,
-    and if they are not done the repair search for ``repair_time_s`` (on the goals the plan reached).
+    program's tie-break; the makespan stays): the total-distance levels for ``cbs_time_s``, and if
+    they are not done the repair search for ``repair_time_s`` (on the goals the plan reached).
     """
-    upper = heur.value if heur is not None else max_h + 1
-    lb = lb_time
-    for T in range(lb_time, min(upper, max_h + 1)):
-        verdict, paths = sat_any_plan(problem, T, time_limit_s=max(1e-3, remaining()), progress=say)
-        if verdict == "unsat":
-            lb = T + 1
-            say(f"makespan: no plan in {T} steps")
-            continue
-        if verdict == "timed out":
-            break
-        value = objective_value(paths, "total_distance")
-        settled = False        # the fewest moves in T steps found (or the plan proven to have them)
-        if remaining() > 0 and opts.cbs_time_s > 0:
-            fewer = sat_total_distance(problem, T, time_limit_s=min(opts.cbs_time_s, remaining()), upper=value)
-            paths = fewer.paths if fewer.optimal else paths
-            settled = fewer.optimal or fewer.exhausted
-        if not settled and remaining() > 0 and opts.repair_time_s > 0:
-            fixed = problem if problem.labelled else Problem(problem.grid, problem.starts, paths[:, -1])
-            paths = improve_total_distance(fixed, paths, T, time_limit_s=min(opts.repair_time_s, remaining()),
-                                           rng=opts.seed)
-        say(f"makespan: {T} steps, {value} -> {objective_value(paths, 'total_distance')} total moves")
-        paths = _tidy(paths)
-        return done("optimal", paths, objective_value(paths, "makespan"), T, T,
-                    "smallest feasible horizon (satisfiability)")
-    if heur is not None:
-        status = "optimal" if heur.value <= lb else "feasible"
-        return done(status, heur.paths, heur.value, lb, heur.paths.shape[1] - 1,
-                    "every shorter horizon is infeasible" if status == "optimal" else "time limit: prioritized plan")
-    if remaining() <= 0:
-        return done("timed_out", None, None, lb, lb, f"time limit {opts.time_limit_s} s reached without a plan")
-    return done("infeasible", None, None, lb, max_h, f"no plan within {max_h} steps")
+    verdict, paths = sat_any_plan(problem, T, time_limit_s=max(1e-3, remaining()), progress=say)
+    if verdict != "sat":
+        return verdict, None
+    value = objective_value(paths, "total_distance")
+    settled = False        # the fewest moves in T steps found (or the plan proven to have them)
+    if remaining() > 0 and opts.cbs_time_s > 0:
+        fewer = sat_total_distance(problem, T, time_limit_s=min(opts.cbs_time_s, remaining()), upper=value)
+        paths = fewer.paths if fewer.optimal else paths
+        settled = fewer.optimal or fewer.exhausted
+    if not settled and remaining() > 0 and opts.repair_time_s > 0:
+        fixed = problem if problem.labelled else Problem(problem.grid, problem.starts, paths[:, -1])
+        paths = improve_total_distance(fixed, paths, T, time_limit_s=min(opts.repair_time_s, remaining()),
+                                       rng=opts.seed)
+    say(f"makespan: {T} steps, {value} -> {objective_value(paths, 'total_distance')} total moves")
+    return "sat", paths
 
 
 def _naive_distance(problem, objective, T, max_h, lb, opts, solve, done, say, remaining):
