@@ -11,33 +11,37 @@ from mvp.planning.sat import SOLVERS, sat_any_plan, sat_minmax_distance, sat_tot
 from mvp.planning.scenarios import random_problem
 
 
+LEVELS = {"total_distance": sat_total_distance, "minmax_distance": sat_minmax_distance}
+
+
+@pytest.mark.parametrize("objective", list(LEVELS))
 @pytest.mark.parametrize("labelled", [True, False])
 @pytest.mark.parametrize("slack", [0, 1, 3])
-def test_sat_matches_exhaustive_search(slack, labelled, small_instances, sitting_instances):
+def test_levels_match_exhaustive_search(objective, slack, labelled, small_instances, sitting_instances):
     checked = unsat_levels = 0
     for k, problem in enumerate(small_instances + sitting_instances):
         if not labelled:    # the same robots and goals, any robot to any goal
             problem = Problem(problem.grid, problem.starts, problem.goals, labelled=False)
         T = max(1, lower_bound(problem, "makespan")[0]) + slack
         try:
-            ref = exhaustive_optimum(problem, "total_distance", T, max_states=200_000)
+            ref = exhaustive_optimum(problem, objective, T, max_states=200_000)
         except ValueError:
             continue   # too large for the reference
-        res = sat_total_distance(problem, T, time_limit_s=60)
+        res = LEVELS[objective](problem, T, time_limit_s=60)
         if ref is None:
             assert res.paths is None and res.exhausted and not res.optimal, k
             continue
         assert res.optimal, (k, res)
         assert find_conflicts(problem, res.paths) == [], k
         assert res.paths.shape == (problem.num_robots, T + 1)
-        assert objective_value(res.paths, "total_distance") == ref == res.lower_bound, (k, ref, res.levels)
+        assert objective_value(res.paths, objective) == ref == res.lower_bound, (k, ref, res.levels)
         # every level asked below the optimum was unsatisfiable, every other one satisfiable
         assert res.levels[0][0] is None      # no upper bound given: any plan first
         assert all((v == "unsat") == (lv < ref) for lv, v, _ in res.levels[1:]), (k, ref, res.levels)
         unsat_levels += sum(v == "unsat" for _, v, _ in res.levels)
         checked += 1
     assert checked >= 20
-    if labelled:
+    if labelled and objective == "total_distance":
         assert unsat_levels >= 5      # the cost constraint did cut some levels off
 
 
@@ -215,28 +219,6 @@ def test_makespan_twenty_robots_where_the_program_timed_out():
         assert plan.status == "optimal" and plan.value == 13 == lower_bound(problem, "makespan")[0]
         assert find_conflicts(problem, plan.paths) == []
         assert plan.moves().sum() < objective_value(raw, "total_distance")
-
-
-@pytest.mark.parametrize("labelled", [True, False])
-@pytest.mark.parametrize("slack", [0, 2])
-def test_minmax_distance_levels_match_exhaustive_search(labelled, slack, small_instances, sitting_instances):
-    checked = 0
-    for k, problem in enumerate(small_instances + sitting_instances):
-        problem = Problem(problem.grid, problem.starts, problem.goals, labelled=labelled)
-        T = max(1, lower_bound(problem, "makespan")[0]) + slack
-        try:
-            ref = exhaustive_optimum(problem, "minmax_distance", T, max_states=200_000)
-        except ValueError:
-            continue
-        res = sat_minmax_distance(problem, T)
-        if ref is None:
-            assert res.exhausted and res.paths is None, k
-            continue
-        assert res.optimal and find_conflicts(problem, res.paths) == [], k
-        assert objective_value(res.paths, "minmax_distance") == res.lower_bound == ref, (k, res.levels)
-        assert all((v == "unsat") == (lv < ref) for lv, v, _ in res.levels[1:]), (k, ref, res.levels)
-        checked += 1
-    assert checked >= 20
 
 
 def test_minmax_distance_above_its_bound(siding):
