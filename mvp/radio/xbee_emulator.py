@@ -175,9 +175,10 @@ class EmulatedXBee:
             return
         name, arg = upper[2:4], upper[4:].strip()
         if name == "CN" and not arg:
-            self._send("OK\r")
+            # the state changes before the reply, so a host that has read the OK sees the module as it is now
             self.command_mode = False
             self._active_bd = self.params["BD"]  # a new baud applies on leaving command mode
+            self._send("OK\r")
             return
         if name == "WR" and not arg:
             self.flash = dict(self.params)
